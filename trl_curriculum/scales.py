@@ -1,0 +1,92 @@
+"""Difficulty scales: how a dataset's difficulty column is mapped onto the [0, 1] axis the Gaussian moves along.
+
+- ``raw``: the values as given, which must already lie in [0, 1] (the paper, literally).
+- ``rank``: quantile-normalised, ``rank_i / (N - 1)`` with ties sharing their mean rank; the default, because
+  attention-based difficulties cluster near 1 (the paper's public code scored examples at 0.998) and a schedule
+  over raw [0, 1] would then sample almost nothing but the same few prompts for most of the run.
+- ``minmax``: ``(d - min) / (max - min)``; a constant column maps to 0.5.
+
+Validation lives here too, so every user of a difficulty column (samplers, callbacks) rejects the same bad
+values with the same message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+DIFFICULTY_SCALES = ("raw", "rank", "minmax")
+
+
+def validate_difficulties(values, column: str = "difficulty", scale: str = "raw") -> np.ndarray:
+    """Return ``values`` as a float64 array, or raise ``ValueError`` naming the first bad row and value.
+
+    Rejects None, NaN and inf anywhere, and values outside [0, 1] when ``scale == "raw"``.
+    """
+    if scale not in DIFFICULTY_SCALES:
+        raise ValueError(f"Unknown difficulty scale {scale!r}; expected one of {DIFFICULTY_SCALES}.")
+    if not isinstance(values, np.ndarray):
+        values = list(values)
+        for row, value in enumerate(values):
+            if value is None or isinstance(value, (str, bytes)):
+                raise ValueError(f"Column {column!r}, row {row}: difficulty {value!r} is not a number.")
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"Column {column!r} must hold one number per row: {error}") from None
+    if array.ndim != 1:
+        raise ValueError(f"Column {column!r} must hold one number per row, got an array of shape {array.shape}.")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"Column {column!r}, row {row}: difficulty {float(array[row])} is not finite "
+            f"({int(bad.sum())} non-finite value(s) in all). Fill or drop these rows before training."
+        )
+    if scale == "raw":
+        outside = (array < 0.0) | (array > 1.0)
+        if outside.any():
+            row = int(np.flatnonzero(outside)[0])
+            raise ValueError(
+                f"Column {column!r}, row {row}: difficulty {float(array[row])} is outside [0, 1], which "
+                f"curriculum_difficulty_scale='raw' requires. Use 'rank' or 'minmax' to rescale it."
+            )
+    return array
+
+
+def rank_scale(difficulty: np.ndarray) -> np.ndarray:
+    """Quantile-normalise to [0, 1]: the i-th smallest value maps to i / (N - 1); ties get their mean rank."""
+    d = np.asarray(difficulty, dtype=np.float64)
+    n = d.size
+    if n <= 1:
+        return np.zeros(n)
+    order = np.argsort(d, kind="stable")
+    sorted_d = d[order]
+    # Each run of equal values [start, end) gets the mean of the ranks it spans.
+    starts = np.flatnonzero(np.r_[True, sorted_d[1:] != sorted_d[:-1]])
+    ends = np.r_[starts[1:], n]
+    mean_rank = (starts + ends - 1) / 2.0
+    ranks = np.empty(n)
+    ranks[order] = np.repeat(mean_rank, ends - starts)
+    return ranks / (n - 1)
+
+
+def minmax_scale(difficulty: np.ndarray) -> np.ndarray:
+    """Min-max normalise to [0, 1]; a constant column maps to 0.5 everywhere."""
+    d = np.asarray(difficulty, dtype=np.float64)
+    if d.size == 0:
+        return d.copy()
+    low, high = d.min(), d.max()
+    if high == low:
+        return np.full_like(d, 0.5)
+    return (d - low) / (high - low)
+
+
+def scale_difficulties(difficulty: np.ndarray, scale: str) -> np.ndarray:
+    """Map validated difficulties onto [0, 1] by the named scale."""
+    if scale == "raw":
+        return np.asarray(difficulty, dtype=np.float64)
+    if scale == "rank":
+        return rank_scale(difficulty)
+    if scale == "minmax":
+        return minmax_scale(difficulty)
+    raise ValueError(f"Unknown difficulty scale {scale!r}; expected one of {DIFFICULTY_SCALES}.")
