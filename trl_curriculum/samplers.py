@@ -1,0 +1,352 @@
+"""Step-aware curriculum samplers in TRL's ``RepeatSampler`` layout.
+
+Each sampler yields the same stream shape as ``trl.trainer.utils.RepeatSampler`` (see ``layout.py``), so
+GRPOTrainer and RLOOTrainer consume it unchanged; what differs is how each chunk's unique prompts are chosen:
+
+- ``GaussianCurriculumSampler`` (SA-GCS): draws the chunk without replacement from
+  ``P_i(t) ∝ exp(-(d_i - mu(t))^2 / (2 sigma^2))``, with mu(t) from ``schedules.py``;
+- ``NaiveCurriculumSampler`` (the paper's Naive CL): walks all prompts ranked easy to hard over the run;
+- ``UniformSampler`` (the paper's Random baseline): draws the chunk uniformly without replacement.
+
+The step t of a chunk comes from its position in the stream (``ChunkLayout.step_of_chunk``), never from the
+trainer's live step counter, because the dataloader prefetches. Every draw is a pure function of
+``(seed, position in the stream)``: all ranks draw the same indices without communicating, and a resumed run
+(which replays the stream from the start of its epoch and skips what was trained) continues it exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from torch.utils.data import Sampler
+
+from .layout import ChunkLayout
+from .scales import scale_difficulties, validate_difficulties
+from .schedules import mu_at_step
+
+# Draws keep this many recent chunks so the trainer can look up what it is training on (prefetch is a few).
+_DRAW_CACHE_SIZE = 64
+# A prompt whose log-weight is this far below the k-th most likely one is never worth drawing (e^-50 ~ 2e-22).
+_NEGLIGIBLE_LOG_WEIGHT = 50.0
+# Windows of plausible prompts up to this size are drawn exactly by Gumbel-top-k; larger ones by rejection.
+_EXACT_WINDOW_ROWS = 4096
+_TARGET_BLOCKS = 2048
+_REJECTION_ROUNDS = 64
+
+
+@dataclass(frozen=True)
+class ChunkDraw:
+    """What the sampler put into one chunk of the stream.
+
+    Args:
+        epoch (`int`): Epoch of the chunk.
+        chunk (`int`): Chunk position within the epoch.
+        step (`int`): Optimizer step (0-based, whole run) the chunk is generated at.
+        indices (`np.ndarray`): The chunk's unique dataset rows, in stream order.
+        difficulty (`np.ndarray` or `None`): Their difficulty on the sampler's [0, 1] scale, when known.
+        mu (`float` or `None`): The Gaussian mean used for the draw (Gaussian curricula only).
+    """
+
+    epoch: int
+    chunk: int
+    step: int
+    indices: np.ndarray
+    difficulty: np.ndarray | None
+    mu: float | None = None
+
+
+class SortedDifficulty:
+    """Difficulties in sorted order, split into blocks, for drawing from a Gaussian over them in O(blocks + k).
+
+    A draw is exact sequential sampling without replacement with probabilities ``P_i ∝ exp(log_w_i)`` (the
+    distribution Gumbel-top-k gives): proposals pick a block by an upper bound of its mass, a row uniformly in
+    it, and are accepted with ``w_i / bound``; duplicates are rejected, which is what sampling without
+    replacement means. When few rows are plausible (narrow sigma), the window of rows within
+    ``_NEGLIGIBLE_LOG_WEIGHT`` nats of the k-th most likely one is drawn directly by Gumbel-top-k instead.
+    """
+
+    def __init__(self, difficulty: np.ndarray):
+        d = np.asarray(difficulty, dtype=np.float64)
+        self.order = np.argsort(d, kind="stable")
+        self.sorted = d[self.order]
+        n = d.size
+        block_rows = max(1, math.ceil(n / _TARGET_BLOCKS))
+        self.block_starts = np.arange(0, n, block_rows)
+        self.block_sizes = np.minimum(self.block_starts + block_rows, n) - self.block_starts
+        self.block_lows = self.sorted[self.block_starts]
+        self.block_highs = self.sorted[self.block_starts + self.block_sizes - 1]
+
+    def __len__(self) -> int:
+        return self.sorted.size
+
+    def draw(self, mu: float, sigma: float, k: int, rng: np.random.Generator) -> np.ndarray:
+        """Draw ``k`` distinct dataset rows with ``P_i ∝ exp(-(d_i - mu)^2 / (2 sigma^2))``."""
+        n = self.sorted.size
+        if k > n:
+            raise ValueError(f"Cannot draw {k} distinct rows from {n}.")
+        inv_two_var = 1.0 / (2.0 * sigma * sigma)
+        # Distance from mu to its k-th nearest row bounds the window of rows that can matter.
+        pos = int(np.searchsorted(self.sorted, mu))
+        near = self.sorted[max(0, pos - k) : min(n, pos + k)]
+        kth = np.partition(np.abs(near - mu), k - 1)[k - 1]
+        reach = math.sqrt(kth * kth + _NEGLIGIBLE_LOG_WEIGHT / inv_two_var)
+        lo = int(np.searchsorted(self.sorted, mu - reach, side="left"))
+        hi = int(np.searchsorted(self.sorted, mu + reach, side="right"))
+        if hi - lo <= _EXACT_WINDOW_ROWS:
+            picked = lo + self._gumbel_top_k(self.sorted[lo:hi], mu, inv_two_var, k, rng)
+            return self.order[picked]
+        picked = self._rejection(mu, inv_two_var, k, rng, nearest=float(np.abs(near - mu).min()))
+        if len(picked) < k:
+            # Rare (a very uneven block): finish exactly over the window, excluding what was already drawn.
+            window = np.arange(lo, hi)
+            window = window[~np.isin(window, picked)]
+            rest = self._gumbel_top_k(self.sorted[window], mu, inv_two_var, k - len(picked), rng)
+            picked = picked + window[rest].tolist()
+        return self.order[np.asarray(picked, dtype=np.int64)]
+
+    @staticmethod
+    def _gumbel_top_k(values: np.ndarray, mu: float, inv_two_var: float, k: int, rng) -> np.ndarray:
+        keys = -np.square(values - mu) * inv_two_var + rng.gumbel(size=values.size)
+        top = np.argpartition(-keys, k - 1)[:k]
+        return top[np.argsort(-keys[top], kind="stable")]
+
+    def _rejection(self, mu: float, inv_two_var: float, k: int, rng, nearest: float) -> list[int]:
+        gap = np.maximum(np.maximum(self.block_lows - mu, mu - self.block_highs), nearest)
+        log_bound = -np.square(gap) * inv_two_var
+        mass = np.cumsum(self.block_sizes * np.exp(log_bound - log_bound.max()))
+        picked: list[int] = []
+        seen: set[int] = set()
+        for _ in range(_REJECTION_ROUNDS):
+            m = 4 * (k - len(picked)) + 16
+            block = np.minimum(np.searchsorted(mass, rng.random(m) * mass[-1], side="right"), mass.size - 1)
+            offset = np.minimum((rng.random(m) * self.block_sizes[block]).astype(np.int64), self.block_sizes[block] - 1)
+            pos = self.block_starts[block] + offset
+            log_w = -np.square(self.sorted[pos] - mu) * inv_two_var
+            accepted = pos[rng.random(m) < np.exp(log_w - log_bound[block])]
+            for p in accepted.tolist():
+                if p not in seen:
+                    seen.add(p)
+                    picked.append(p)
+                    if len(picked) == k:
+                        return picked
+        return picked
+
+
+class CurriculumSampler(Sampler[int]):
+    """Base class: a ``RepeatSampler``-layout stream whose chunks a subclass chooses with ``draw``.
+
+    Args:
+        layout (`ChunkLayout`): The stream's shape (TRL's batch accounting).
+        difficulty (`array-like` or `None`): One difficulty per dataset row; validated and put on ``difficulty_scale``.
+        difficulty_scale (`str`, defaults to `"rank"`): ``"raw"``, ``"rank"`` or ``"minmax"`` (see ``scales.py``).
+        seed (`int`, defaults to `0`): Seed of every draw, with the chunk's position in the stream.
+        total_steps (`int` or `Callable[[], int]`): Optimizer steps of the whole run, T. A callable is read at
+            each ``__iter__``, so a trainer can hand over ``lambda: trainer.state.max_steps`` before it is known.
+        epoch_source (`Callable[[], int]`, *optional*): Returns the epoch at ``__iter__``. A trainer derives it
+            from its completed steps, because after a multi-process mid-epoch resume ``set_epoch`` is never
+            called. Without it, ``set_epoch`` sets the epoch, as for any torch sampler.
+        difficulty_column (`str`, defaults to `"difficulty"`): Only used to name the column in errors.
+    """
+
+    strategy = "base"
+
+    def __init__(
+        self,
+        layout: ChunkLayout,
+        difficulty=None,
+        *,
+        difficulty_scale: str = "rank",
+        seed: int = 0,
+        total_steps: int | Callable[[], int],
+        epoch_source: Callable[[], int] | None = None,
+        difficulty_column: str = "difficulty",
+    ):
+        self.layout = layout
+        self.seed = int(seed)
+        self.difficulty_scale = difficulty_scale
+        self.difficulty_column = difficulty_column
+        self._total_steps = total_steps
+        self._epoch_source = epoch_source
+        self._epoch = 0
+        self._draws: OrderedDict[int, ChunkDraw] = OrderedDict()
+        self.difficulty: np.ndarray | None = None
+        self.scaled_difficulty: np.ndarray | None = None
+        if difficulty is not None:
+            self._set_difficulty(difficulty)
+
+    # -- difficulty ---------------------------------------------------------------------------------------------
+    def _set_difficulty(self, difficulty) -> None:
+        raw = validate_difficulties(difficulty, column=self.difficulty_column, scale=self.difficulty_scale)
+        if raw.size != self.layout.num_rows:
+            raise ValueError(
+                f"Got {raw.size} difficulties for a dataset of {self.layout.num_rows} rows "
+                f"(column {self.difficulty_column!r})."
+            )
+        self.difficulty = raw
+        self.scaled_difficulty = scale_difficulties(raw, self.difficulty_scale)
+        self._on_difficulty_changed()
+        self._draws.clear()
+
+    def _on_difficulty_changed(self) -> None:
+        """Hook for subclasses that index the difficulties (sorting, blocks)."""
+
+    # -- the stream ---------------------------------------------------------------------------------------------
+    @property
+    def total_steps(self) -> int:
+        total = self._total_steps() if callable(self._total_steps) else self._total_steps
+        if total is None or total < 1:
+            raise ValueError(
+                f"The {self.strategy} curriculum needs the run's total number of optimizer steps, got {total!r}. "
+                "Set max_steps or num_train_epochs on the trainer, or pass total_steps to the sampler."
+            )
+        return int(total)
+
+    @property
+    def epoch(self) -> int:
+        return self._epoch_source() if self._epoch_source is not None else self._epoch
+
+    def set_epoch(self, epoch: int) -> None:
+        self._epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.layout.samples_per_epoch
+
+    def __iter__(self) -> Iterator[int]:
+        epoch = self.epoch
+        g, r = self.layout.num_generations, self.layout.repeat_count
+        for chunk in range(self.layout.chunks_per_epoch):
+            block = np.repeat(self.chunk_draw(epoch, chunk).indices, g).tolist()
+            for _ in range(r):
+                yield from block
+
+    def chunk_draw(self, epoch: int, chunk: int) -> ChunkDraw:
+        """The chunk at ``(epoch, chunk)`` of the stream: drawn once, then served from a small cache."""
+        key = self.layout.global_chunk(epoch, chunk)
+        cached = self._draws.get(key)
+        if cached is not None:
+            return cached
+        step = self.layout.step_of_chunk(epoch, chunk)
+        rng = np.random.default_rng([self.seed, key])
+        indices, mu = self.draw(key, step, self.total_steps, rng)
+        indices = np.asarray(indices, dtype=np.int64)
+        difficulty = None if self.scaled_difficulty is None else self.scaled_difficulty[indices]
+        draw = ChunkDraw(epoch=epoch, chunk=chunk, step=step, indices=indices, difficulty=difficulty, mu=mu)
+        self._draws[key] = draw
+        while len(self._draws) > _DRAW_CACHE_SIZE:
+            self._draws.popitem(last=False)
+        return draw
+
+    def draw(self, global_chunk: int, step: int, total_steps: int, rng: np.random.Generator):
+        """Return ``(unique row indices, mu or None)`` for one chunk. Must depend only on its arguments."""
+        raise NotImplementedError
+
+    def state_dict(self) -> dict:
+        """What a checkpoint needs to check that a resumed run continues the same stream."""
+        return {
+            "strategy": self.strategy,
+            "seed": self.seed,
+            "difficulty_scale": self.difficulty_scale,
+            "num_rows": self.layout.num_rows,
+            "layout": {
+                "prompts_per_chunk": self.layout.prompts_per_chunk,
+                "num_generations": self.layout.num_generations,
+                "repeat_count": self.layout.repeat_count,
+                "gradient_accumulation_steps": self.layout.gradient_accumulation_steps,
+            },
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore from ``state_dict``; refuses a state saved for a different stream."""
+        mine = self.state_dict()
+        for key in ("strategy", "seed", "difficulty_scale", "num_rows", "layout"):
+            if key in state and state[key] != mine[key]:
+                raise ValueError(
+                    f"The checkpoint's curriculum state has {key}={state[key]!r} but this run has {mine[key]!r}: "
+                    "resuming would not continue the same stream. Resume with the original settings and dataset."
+                )
+
+
+class UniformSampler(CurriculumSampler):
+    """The paper's Random baseline: each chunk uniformly without replacement, independently of difficulty.
+
+    Chunks are independent draws, like the Gaussian sampler's, so comparing the two isolates the weighting.
+    (``curriculum="none"`` keeps TRL's own per-epoch permutation instead.)
+    """
+
+    strategy = "uniform"
+
+    def draw(self, global_chunk, step, total_steps, rng):
+        return rng.choice(self.layout.num_rows, size=self.layout.prompts_per_chunk, replace=False), None
+
+
+class GaussianCurriculumSampler(CurriculumSampler):
+    """SA-GCS: each chunk drawn without replacement from ``P_i(t) ∝ exp(-(d_i - mu(t))^2 / (2 sigma^2))``.
+
+    Args:
+        mu0 (`float`, defaults to `0.0`): Gaussian mean at the first step.
+        sigma (`float`, defaults to `0.3`): Gaussian standard deviation on the [0, 1] difficulty scale.
+        schedule (`str`, defaults to `"linear"`): ``"linear"``, ``"cosine"`` or ``"power"``.
+        power (`float`, defaults to `0.5`): Exponent of the ``"power"`` schedule.
+        Other arguments: see ``CurriculumSampler``.
+    """
+
+    strategy = "gaussian"
+
+    def __init__(self, layout, difficulty, *, mu0=0.0, sigma=0.3, schedule="linear", power=0.5, **kwargs):
+        if difficulty is None:
+            raise ValueError("The gaussian curriculum needs a difficulty per row.")
+        if not sigma > 0:
+            raise ValueError(f"curriculum_sigma must be > 0, got {sigma}.")
+        self.mu0, self.sigma, self.schedule, self.power = float(mu0), float(sigma), schedule, float(power)
+        mu_at_step(0, 2, self.mu0, schedule, self.power)  # rejects an unknown schedule now, not mid-run
+        self._sorted: SortedDifficulty | None = None
+        super().__init__(layout, difficulty, **kwargs)
+
+    def _on_difficulty_changed(self) -> None:
+        self._sorted = SortedDifficulty(self.scaled_difficulty)
+
+    def mu(self, step: int, total_steps: int) -> float:
+        """The Gaussian's mean at ``step``."""
+        return mu_at_step(step, total_steps, self.mu0, self.schedule, self.power)
+
+    def draw(self, global_chunk, step, total_steps, rng):
+        mu = self.mu(step, total_steps)
+        return self._sorted.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "mu0": self.mu0, "sigma": self.sigma, "schedule": self.schedule}
+
+
+class NaiveCurriculumSampler(CurriculumSampler):
+    """The paper's Naive CL: all rows ranked by difficulty and walked easy to hard over the whole run.
+
+    Chunk ``j`` of the ``C`` chunks the run trains on takes the ``U`` rows starting at rank
+    ``round(j / (C - 1) * (N - U))``, so the first chunk holds the easiest rows and the last the hardest, even
+    when the run sees fewer rows than the dataset holds (it then strides over the ranking) or more (windows
+    overlap). Ties keep dataset order.
+    """
+
+    strategy = "naive"
+
+    def __init__(self, layout, difficulty, **kwargs):
+        if difficulty is None:
+            raise ValueError("The naive curriculum needs a difficulty per row.")
+        self._order: np.ndarray | None = None
+        super().__init__(layout, difficulty, **kwargs)
+
+    def _on_difficulty_changed(self) -> None:
+        self._order = np.argsort(self.scaled_difficulty, kind="stable")
+
+    def draw(self, global_chunk, step, total_steps, rng):
+        n, u = self.layout.num_rows, self.layout.prompts_per_chunk
+        chunks = self.layout.chunks_in_run(total_steps)
+        position = min(global_chunk / (chunks - 1), 1.0) if chunks > 1 else 0.0
+        start = int(round(position * (n - u)))
+        return self._order[start : start + u], None
+
+
+SAMPLERS = {cls.strategy: cls for cls in (UniformSampler, GaussianCurriculumSampler, NaiveCurriculumSampler)}
