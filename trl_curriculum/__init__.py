@@ -1,0 +1,33 @@
+"""trl-curriculum: curriculum sampling (SA-GCS and baselines) inside TRL's GRPO and RLOO trainers."""
+
+from .layout import ChunkLayout
+from .samplers import (
+    ChunkDraw,
+    CurriculumSampler,
+    GaussianCurriculumSampler,
+    NaiveCurriculumSampler,
+    UniformSampler,
+)
+from .trainer import (
+    CurriculumArguments,
+    CurriculumGRPOConfig,
+    CurriculumGRPOTrainer,
+    CurriculumRLOOConfig,
+    CurriculumRLOOTrainer,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ChunkDraw",
+    "ChunkLayout",
+    "CurriculumArguments",
+    "CurriculumGRPOConfig",
+    "CurriculumGRPOTrainer",
+    "CurriculumRLOOConfig",
+    "CurriculumRLOOTrainer",
+    "CurriculumSampler",
+    "GaussianCurriculumSampler",
+    "NaiveCurriculumSampler",
+    "UniformSampler",
+]
