@@ -1,0 +1,16 @@
+# The text recipe's embedded default: a tiny random model on the built-in arithmetic set, on CPU, in seconds.
+# A random tiny model's rewards check the pipeline, not the method.
+output_dir: outputs/tiny-cpu/grpo-text
+use_cpu: true
+curriculum: gaussian
+curriculum_mu0: 0.0
+curriculum_sigma: 0.3
+max_steps: 20
+per_device_train_batch_size: 8
+num_generations: 4
+max_completion_length: 8
+learning_rate: 1.0e-4
+logging_steps: 5
+save_strategy: "no"
+report_to: none
+seed: 0
