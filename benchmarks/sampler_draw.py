@@ -1,0 +1,71 @@
+"""Per-chunk draw time of the curriculum samplers against TRL's RepeatSampler, at N = 1e3, 1e5, 1e6 rows.
+
+A chunk is one generation batch of unique prompts (here 8, each repeated 4 times). RepeatSampler pays one
+``randperm(N)`` per epoch and then slices it, so its per-chunk cost is that permutation amortised over the
+epoch's chunks plus the slicing; ours draw each chunk on its own. Prints milliseconds and ratios measured in
+this process (the machine is noisy: compare ratios, not absolute times across runs).
+
+    python benchmarks/sampler_draw.py [--chunks 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from trl.trainer.utils import RepeatSampler
+
+from trl_curriculum import ChunkLayout, GaussianCurriculumSampler, NaiveCurriculumSampler, UniformSampler
+
+UNIQUE, GENERATIONS = 8, 4
+
+
+def per_chunk_ms(iterator, chunks: int) -> float:
+    per_chunk = UNIQUE * GENERATIONS
+    start = time.perf_counter()
+    for _ in range(chunks * per_chunk):
+        next(iterator)
+    return (time.perf_counter() - start) / chunks * 1e3
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--chunks", type=int, default=200, help="chunks timed per sampler")
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    print(f"{'rows':>9} {'sampler':>10} {'ms/chunk':>9} {'x RepeatSampler':>16} {'setup ms':>9}")
+    for rows in (1_000, 100_000, 1_000_000):
+        # attention-based scores cluster near 1: the realistic case for the 'rank' default
+        difficulty = 1.0 - rng.beta(1.0, 60.0, size=rows)
+        layout = ChunkLayout(rows, UNIQUE, GENERATIONS, 1, 1)
+        chunks = min(args.chunks, layout.chunks_per_epoch - 1)
+        total = layout.chunks_per_epoch
+
+        # Amortise RepeatSampler's permutation over a whole epoch, as training does.
+        start = time.perf_counter()
+        reference = RepeatSampler(list(range(rows)) if rows <= 1000 else range(rows), GENERATIONS, batch_size=UNIQUE, seed=0)
+        stream = iter(reference)
+        first = time.perf_counter()
+        next(stream)
+        permutation_ms = (time.perf_counter() - first) * 1e3
+        base_ms = per_chunk_ms(stream, chunks) + permutation_ms / total
+        print(f"{rows:>9} {'repeat':>10} {base_ms:>9.4f} {1.0:>16.2f} {(first - start) * 1e3:>9.1f}")
+
+        factories = {
+            "uniform": lambda: UniformSampler(layout, difficulty, total_steps=total),
+            "naive": lambda: NaiveCurriculumSampler(layout, difficulty, total_steps=total),
+            "gaussian": lambda: GaussianCurriculumSampler(layout, difficulty, total_steps=total),
+        }
+        for name, factory in factories.items():
+            start = time.perf_counter()
+            factory()
+            setup_ms = (time.perf_counter() - start) * 1e3
+            ms = per_chunk_ms(iter(factory()), chunks)
+            print(f"{rows:>9} {name:>10} {ms:>9.4f} {ms / base_ms:>16.2f} {setup_ms:>9.1f}")
+        narrow = per_chunk_ms(iter(GaussianCurriculumSampler(layout, difficulty, total_steps=total, sigma=0.01)), chunks)
+        print(f"{rows:>9} {'gauss s=.01':>10} {narrow:>9.4f} {narrow / base_ms:>16.2f}")
+
+
+if __name__ == "__main__":
+    main()
