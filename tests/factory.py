@@ -87,3 +87,10 @@ def grpo_trainer(output_dir, dataset=None, reward_funcs=None, trainer_cls=Curric
         train_dataset=dataset if dataset is not None else text_dataset(),
         processing_class=tokenizer,
     )
+
+
+def synthetic_city(root, maps: int = 2, episodes: int = 16, size_m: float = 80.0, seed: int = 0):
+    """A small synthetic CityNav in the official layout (see ``citynav.synth``)."""
+    from citynav.synth import synthesize
+
+    return synthesize(root, seed=seed, num_maps=maps, episodes_per_map=episodes, size_m=size_m)
