@@ -1,0 +1,172 @@
+"""Dataset builders: CityNav episodes -> ``datasets.Dataset`` rows for GRPO and SFT (saved with ``save_to_disk``).
+
+GRPO rows hold what TRL and the rewards need, all pixel values in the rendered image's frame:
+
+- ``prompt`` (system + user messages; TRL puts ``image`` before the user text), ``image`` (the map at the start
+  pose), ``metres_per_pixel`` (of that image);
+- ``target_px`` ``[col, row]``, ``landmark_boxes_px`` (boxes of the landmarks the description names),
+  ``target_polygon_px`` (the target's outline, the SA-DE mask), ``start_px``;
+- ``episode_id`` (``map:object:desc``), ``map_name``, ``split``, ``tier``, ``description``, ``target_phrase``,
+  and ``synth_difficulty`` (the generator's known difficulty) when every episode has one.
+
+SFT rows: ``messages`` (system, user, and an assistant turn with a templated reasoning trace naming the landmark
+box, then the answer) and ``images``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import uuid
+from collections.abc import Iterable
+
+from datasets import Dataset, Features, Image, List, Sequence, Value
+from datasets.utils.logging import disable_progress_bar, enable_progress_bar, is_progress_bar_enabled
+from tqdm.auto import tqdm
+
+from .data import CityNav, Episode
+from .geometry import polygon_box, polygon_centroid
+from .prompt import navigation_prompt
+from .render import RenderedMap, render_episode
+
+TASKS = ("grpo", "sft")
+COMPASS_WORDS = ["east (right)", "north-east (upper right)", "north (up)", "north-west (upper left)", "west (left)",
+                 "south-west (lower left)", "south (down)", "south-east (lower right)"]
+
+
+def _grpo_features(with_difficulty: bool) -> Features:
+    features = {
+        "prompt": List({"role": Value("string"), "content": Value("string")}),
+        "image": Image(),
+        "metres_per_pixel": Value("float64"),
+        "target_px": Sequence(Value("float64"), length=2),
+        "landmark_boxes_px": List(Sequence(Value("float64"), length=4)),
+        "target_polygon_px": List(Sequence(Value("float64"), length=2)),
+        "start_px": Sequence(Value("float64"), length=2),
+        "episode_id": Value("string"),
+        "map_name": Value("string"),
+        "split": Value("string"),
+        "tier": Value("string"),
+        "description": Value("string"),
+        "target_phrase": Value("string"),
+    }
+    if with_difficulty:
+        features["synth_difficulty"] = Value("float64")
+    return Features(features)
+
+
+def _sft_features() -> Features:
+    return Features({
+        "messages": List({"role": Value("string"), "content": Value("string")}),
+        "images": List(Image()),
+        "episode_id": Value("string"),
+    })
+
+
+def target_polygon_m(episode: Episode) -> list[tuple[float, float]]:
+    """The target region: the target object's outline, or a 10 m square on the target when it is unknown."""
+    if episode.target_object is not None:
+        return episode.target_object.polygon_m
+    x, y, _ = episode.target_m
+    return [(x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5)]
+
+
+def grpo_row(episode: Episode, rendered: RenderedMap) -> dict:
+    frame = rendered.frame
+    start_px = [float(v) for v in frame.to_pixel(episode.start.x_m, episode.start.y_m)]
+    return {
+        "prompt": navigation_prompt(episode.description, start_px),
+        "image": {"bytes": rendered.png_bytes(), "path": None},
+        "metres_per_pixel": frame.metres_per_pixel,
+        "target_px": [float(v) for v in frame.to_pixel(episode.target_m[0], episode.target_m[1])],
+        # the box of the red mask the model sees: the landmark outline's bounding box
+        "landmark_boxes_px": [frame.box_to_pixels(polygon_box(landmark.polygon_m)) for landmark in episode.landmarks],
+        "target_polygon_px": frame.polygon_to_pixels(target_polygon_m(episode)).tolist(),
+        "start_px": start_px,
+        "episode_id": episode.key,
+        "map_name": episode.map_name,
+        "split": episode.split,
+        "tier": episode.tier or "",
+        "description": episode.description,
+        "target_phrase": episode.target_phrase,
+    }
+
+
+def reasoning_trace(episode: Episode, row: dict) -> str:
+    """A templated assistant turn: target, landmark and its box, relative position, then the answer."""
+    col, row_px = (int(round(v)) for v in row["target_px"])
+    lines = [f"The target is the {episode.target_phrase}."]
+    if episode.landmarks:
+        landmark = episode.landmarks[0]
+        box = [int(round(v)) for v in row["landmark_boxes_px"][0]]
+        lx, ly = polygon_centroid(landmark.polygon_m)
+        angle = math.atan2(episode.target_m[1] - ly, episode.target_m[0] - lx)
+        direction = COMPASS_WORDS[int(round(angle / (math.pi / 4))) % 8]
+        distance = math.hypot(episode.target_m[0] - lx, episode.target_m[1] - ly)
+        lines.append(f"The most relevant red-masked landmark is {landmark.name}, "
+                     f"{json.dumps({'landmark_bbox': box})}.")
+        lines.append(f"The target lies to the {direction} of it, about {distance:.0f} m from its centre.")
+    else:
+        lines.append("No landmark is highlighted, so I rely on the description alone.")
+    answer = json.dumps({"target_location": [col, row_px]})
+    return f"<think>{' '.join(lines)}</think>\n<answer>{answer}</answer>"
+
+
+def _rows(data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixel, max_pixels, total: int):
+    for episode in tqdm(episodes, total=total, desc=f"Building {task} rows", unit="episode"):
+        rendered = render_episode(data, episode, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
+        row = grpo_row(episode, rendered)
+        if "synth_difficulty" in episode.extra:
+            row["synth_difficulty"] = float(episode.extra["synth_difficulty"]["score"])
+        if task == "grpo":
+            yield row
+        else:
+            yield {
+                "messages": row["prompt"] + [{"role": "assistant", "content": reasoning_trace(episode, row)}],
+                "images": [row["image"]],
+                "episode_id": row["episode_id"],
+            }
+
+
+def build_dataset(
+    data: CityNav,
+    split: str,
+    task: str = "grpo",
+    tier: str | None = None,
+    metres_per_pixel: float | None = None,
+    max_pixels: int | None = 1024 * 1024,
+    limit: int | None = None,
+    strict: bool = True,
+    cache_dir: str | None = None,
+) -> Dataset:
+    """Build the GRPO or SFT dataset of one split (optionally one tier, the first ``limit`` episodes).
+
+    Images are rendered at the finest scale allowed by ``metres_per_pixel`` and ``max_pixels`` (default: about a
+    megapixel, ~1,300 Qwen2.5-VL visual tokens). Shows a progress bar. ``cache_dir`` is where the Arrow file
+    is written while building (default: the datasets cache).
+    """
+    if task not in TASKS:
+        raise ValueError(f"Unknown task {task!r}; expected one of {TASKS}.")
+    episodes = data.episodes(split, tier=tier, strict=strict).episodes
+    if limit is not None:
+        episodes = episodes[:limit]
+    if not episodes:
+        raise ValueError(f"No episodes to build in split {split!r}{' tier ' + tier if tier else ''} under {data.root}.")
+    with_difficulty = all("synth_difficulty" in e.extra for e in episodes)
+    features = _grpo_features(with_difficulty) if task == "grpo" else _sft_features()
+
+    def rows():
+        for row in _rows(data, episodes, task, metres_per_pixel, max_pixels, len(episodes)):
+            if task == "grpo" and not with_difficulty:
+                row.pop("synth_difficulty", None)
+            yield row
+
+    # Rows stream to an Arrow file instead of piling up images in memory; a fresh fingerprint per build, since
+    # the files on disk (not the arguments) decide what a build contains.
+    datasets_bar = is_progress_bar_enabled()
+    disable_progress_bar()  # ours counts episodes; datasets' would count the same rows again
+    try:
+        return Dataset.from_generator(rows, features=features, cache_dir=cache_dir, fingerprint=uuid.uuid4().hex)
+    finally:
+        if datasets_bar:
+            enable_progress_bar()

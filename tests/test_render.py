@@ -1,0 +1,54 @@
+"""The map image carries its marks where the geometry says (pixels checked, not only that a file exists)."""
+
+import numpy as np
+import pytest
+
+from citynav.data import CityObject
+from citynav.geometry import MapFrame, Pose
+from citynav.render import render_map
+
+BASE = 90
+
+
+def scene(mpp):
+    frame = MapFrame.from_bounds(0.0, 0.0, 60.0, 60.0, 0.1)
+    rgb = np.full((600, 600, 3), BASE, dtype=np.uint8)
+    church = CityObject("m", 1, "Church", "building", (45.0, 45.0, 5.0), (10.0, 10.0, 10.0),
+                        contour_m=((40.0, 40.0), (50.0, 40.0), (50.0, 50.0), (40.0, 50.0)))
+    pose = Pose(20.0, 20.0, 60.0, 0.0)  # 10 m above ground 50: FOV half-side 10 m; heading east
+    start = Pose(10.0, 50.0, 60.0, 0.0)
+    return render_map(rgb, frame, landmarks=[church], pose=pose, start=start, ground_level_m=50.0, metres_per_pixel=mpp)
+
+
+def px(rendered, x, y):
+    col, row = rendered.frame.to_pixel(x, y)
+    return rendered.image[int(round(float(row))), int(round(float(col)))].astype(int)
+
+
+@pytest.mark.parametrize("mpp", [0.1, 0.25])
+def test_marks_sit_where_the_geometry_says(mpp):
+    rendered = scene(mpp)
+    assert rendered.frame.metres_per_pixel == mpp
+    assert rendered.image.shape == (int(60 / mpp), int(60 / mpp), 3)
+    # red mask: translucent red over the landmark, untouched ground elsewhere
+    r, g, b = px(rendered, 42.0, 48.5)
+    assert r > BASE + 40 and g < BASE - 20 and b < BASE - 20
+    assert px(rendered, 30.0, 45.0).tolist() == [BASE] * 3
+    # yellow FOV box: the square's east edge at x = 30 m, west edge at x = 10 m
+    for x, y in [(30.0, 25.0), (10.0, 15.0), (25.0, 30.0)]:
+        assert px(rendered, x, y).tolist() == [255, 255, 0], (x, y)
+    assert px(rendered, 30.0, 35.0).tolist() == [BASE] * 3  # beyond the corner
+    # green heading arrow pointing east from the UAV, not west
+    assert px(rendered, 25.0, 20.0).tolist() == [0, 255, 0]
+    assert px(rendered, 16.0, 20.0).tolist() == [BASE] * 3
+    # yellow start star
+    assert px(rendered, 10.0, 50.0).tolist() == [255, 255, 0]
+
+
+def test_max_pixels_budget_downscales_everything_together():
+    frame = MapFrame.from_bounds(0.0, 0.0, 60.0, 60.0, 0.1)
+    rendered = render_map(np.full((600, 600, 3), BASE, dtype=np.uint8), frame, pose=Pose(30, 30, 55, 1.0),
+                          ground_level_m=50.0, max_pixels=100 * 100)
+    width, height = rendered.frame.size_px
+    assert rendered.image.shape[:2] == (height, width) and width * height <= 100 * 100
+    assert px(rendered, 30.0, 30.0).tolist() == [0, 255, 0]
