@@ -374,6 +374,19 @@ class CityNav:
             raise FileNotFoundError(f"{self.root / 'rgbd' / (map_name + '.png')} not found: expected the RGB orthophoto of map {map_name}.")
         return image
 
+    def scaled_rgb(self, map_name: str, frame: MapFrame) -> np.ndarray:
+        """The orthophoto resampled to ``frame`` (area interpolation), cached like the rasters: renders at the
+        same scale (every query of an evaluation) then skip the resize, the costliest step of a render."""
+        full = self.rgb(map_name)
+        size = frame.size_px
+        if size == (full.shape[1], full.shape[0]):
+            return full
+        key = (map_name, f"rgb@{size[0]}x{size[1]}")
+        if key not in self._rasters:
+            self._store(key, cv2.resize(full, size, interpolation=cv2.INTER_AREA))
+        self._rasters.move_to_end(key)
+        return self._rasters[key]
+
     def heights(self, map_name: str) -> np.ndarray | None:
         """The map's max-height raster in metres (``rgbd/<map>.tif``), or None when it is not there."""
         return self._raster(map_name, "tif")
@@ -411,7 +424,10 @@ class CityNav:
             if array is None:
                 raise ValueError(f"{path} could not be read as a height raster (expected a float TIFF).")
             array = array.astype(np.float32)
+        self._store(key, array)
+        return array
+
+    def _store(self, key, array: np.ndarray | None) -> None:
         self._rasters[key] = array
         while self.cached_raster_bytes > self.raster_cache_bytes and len(self._rasters) > 1:
             self._rasters.popitem(last=False)
-        return array

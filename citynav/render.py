@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from .data import CityNav, CityObject, Episode
-from .geometry import MapFrame, Pose, heading_vector_px, polygon_centroid, rotated_square
+from .geometry import MapFrame, Pose, heading_vector_px, rotated_square
 
 RED = (255, 0, 0)
 YELLOW = (255, 255, 0)
@@ -134,22 +134,12 @@ def render_episode(
     max_pixels: int | None = None,
 ) -> RenderedMap:
     """The map image for ``episode`` with the UAV at ``pose`` (default: the start pose)."""
+    frame = data.frame(episode.map_name).within_pixel_budget(max_pixels=max_pixels, metres_per_pixel=metres_per_pixel)
     return render_map(
-        data.rgb(episode.map_name),
-        data.frame(episode.map_name),
+        data.scaled_rgb(episode.map_name, frame),
+        frame,
         landmarks=episode.landmarks,
         pose=pose or episode.start,
         start=episode.start,
         ground_level_m=data.map_info(episode.map_name).ground_level_m,
-        metres_per_pixel=metres_per_pixel,
-        max_pixels=max_pixels,
     )
-
-
-def landmark_label_px(frame: MapFrame, landmark: CityObject) -> tuple[float, float]:
-    """Where a landmark's label sits: the mean of its outline's vertices, in ``frame`` pixels."""
-    return tuple(frame.polygon_to_pixels(landmark.polygon_m).mean(axis=0))
-
-
-def landmark_centre_m(landmark: CityObject) -> tuple[float, float]:
-    return polygon_centroid(landmark.polygon_m)
