@@ -1,0 +1,34 @@
+import pytest
+
+from citynav.geometry import Pose
+from citynav.metrics import aggregate, episode_metrics, metrics_table, summarise
+
+
+def path(*points):
+    return [Pose(x, y, 50.0, 0.0) for x, y in points]
+
+
+def test_straight_success():
+    m = episode_metrics(path((0, 0), (50, 0), (95, 0)), (100.0, 0.0, 10.0))
+    assert m.ne_m == 5.0 and m.success and m.oracle_success
+    assert m.path_length_m == 95.0 and m.shortest_m == 100.0
+    assert m.spl == pytest.approx(1.0)  # P < L: S * L / max(P, L) = 1
+
+
+def test_detour_success_and_oracle_only():
+    detour = episode_metrics(path((0, 0), (0, 30), (40, 30), (40, 0)), (40.0, 10.0, 0.0))
+    assert detour.success and detour.path_length_m == 100.0
+    assert detour.spl == pytest.approx(detour.shortest_m / 100.0)
+    overshoot = episode_metrics(path((0, 0), (100, 0), (150, 0)), (100.0, 10.0, 0.0))
+    assert not overshoot.success and overshoot.oracle_success and overshoot.spl == 0.0
+    assert overshoot.ne_m == pytest.approx((50**2 + 10**2) ** 0.5)
+
+
+def test_aggregates_overall_and_per_tier_and_the_table():
+    a = episode_metrics(path((0, 0), (95, 0)), (100.0, 0.0, 0.0))
+    b = episode_metrics(path((0, 0)), (100.0, 0.0, 0.0))
+    summary = summarise([a, b], ["easy", "hard"])
+    assert summary["overall"] == {"episodes": 2, "NE": 52.5, "SR": 50.0, "OSR": 50.0, "SPL": 50.0}
+    assert summary["tiers"]["hard"]["SR"] == 0.0 and summary["tiers"]["easy"]["NE"] == 5.0
+    table = metrics_table({"oracle": {"val_seen": aggregate([a]), "test_unseen": aggregate([b])}})
+    assert table.splitlines()[2] == "| oracle | 5.00 | 100.00 | 100.00 | 100.00 | 100.00 | 0.00 | 0.00 | 0.00 |"
