@@ -45,6 +45,35 @@ def _render(args) -> None:
     print(f"Rendered {episode.key} at {rendered.frame.metres_per_pixel:.3f} m/px ({width}x{height}) to {args.out}")
 
 
+def _eval(args) -> None:
+    from .data import CityNav
+    from .evaluate import BASELINES, HFPolicy, VLLMPolicy, evaluate
+
+    if args.policy is not None:
+        policy = BASELINES[args.policy]()
+    elif args.backend == "vllm":
+        policy = VLLMPolicy(args.model, max_new_tokens=args.max_new_tokens)
+    else:
+        from transformers import AutoModelForImageTextToText, AutoProcessor
+
+        import trl_curriculum.offline  # noqa: F401 - registers the offline tiny processor class, if a model uses it
+
+        processor = AutoProcessor.from_pretrained(args.model)
+        model = AutoModelForImageTextToText.from_pretrained(args.model, dtype="auto")
+        policy = HFPolicy(model.eval(), processor, max_new_tokens=args.max_new_tokens, batch_size=args.batch_size)
+    data = CityNav(args.data)
+    evaluation = evaluate(
+        data, args.split, policy, tier=args.tier, queries=args.queries, actions_per_query=args.max_actions,
+        metres_per_pixel=args.metres_per_pixel, max_pixels=args.max_pixels, batch_size=args.batch_size,
+        limit=args.limit, out_dir=args.out,
+    )
+    print(evaluation.table())
+    failures = evaluation.summary["failures"]
+    if failures:
+        print(f"failed episodes by reason: {failures}")
+    print(f"Wrote per-episode results and the summary to {args.out}")
+
+
 def _add_scale(parser) -> None:
     parser.add_argument("--metres-per-pixel", type=float, default=None, help="render at least this coarse (m/px)")
     parser.add_argument("--max-pixels", type=int, default=1024 * 1024, help="pixel budget of the map image")
@@ -80,6 +109,23 @@ def parser() -> argparse.ArgumentParser:
     render.add_argument("--out", required=True, help="output PNG")
     _add_scale(render)
     render.set_defaults(run=_render)
+
+    evaluation = commands.add_parser("eval", help="closed-loop evaluation: NE, SR, OSR, SPL")
+    evaluation.add_argument("--data", required=True, help="CityNav data root")
+    evaluation.add_argument("--split", required=True, choices=SPLITS)
+    who = evaluation.add_mutually_exclusive_group(required=True)
+    who.add_argument("--model", help="model path or hub id (a vision-language model with its processor)")
+    who.add_argument("--policy", choices=("random", "landmark", "oracle"), help="a baseline instead of a model")
+    evaluation.add_argument("--out", required=True, help="output directory (episodes_*.jsonl, summary_*.json, metrics_*.md)")
+    evaluation.add_argument("--backend", default="transformers", choices=("transformers", "vllm"))
+    evaluation.add_argument("--tier", default=None, choices=TIERS)
+    evaluation.add_argument("--queries", type=int, default=2, help="goal queries per episode (FlightGPT: 2)")
+    evaluation.add_argument("--max-actions", type=int, default=75, help="planner actions per query (FlightGPT: 75)")
+    evaluation.add_argument("--max-new-tokens", type=int, default=256)
+    evaluation.add_argument("--batch-size", type=int, default=8)
+    evaluation.add_argument("--limit", type=int, default=None, help="only the first N episodes")
+    _add_scale(evaluation)
+    evaluation.set_defaults(run=_eval)
     return root
 
 

@@ -1,0 +1,316 @@
+"""Closed-loop evaluation of a goal-inference policy over a CityNav split.
+
+The paper's loop: render the map at the UAV's current pose -> ask the policy -> parse its completion -> plan
+with the look-ahead planner -> act; ``queries`` times per episode (FlightGPT: 2 queries of up to 75 actions),
+then STOP. A failed parse or a policy error fails the episode, with its reason, and it is counted, never
+dropped (FlightGPT drops exceptions silently).
+
+A *policy* is any callable ``policy(queries: list[Query]) -> list[str]`` returning one completion per query in
+the paper's output format. Provided: ``HFPolicy`` (a transformers model + processor, batched greedy
+generation), ``VLLMPolicy`` (when vLLM is installed), and the baselines ``OraclePolicy`` (the ground truth:
+SR ~100%), ``LandmarkPolicy`` (the centre of the first named landmark) and ``RandomActionPolicy`` (the paper's
+Random row: uniformly random actions, no perception).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .data import CityNav, Episode
+from .env import Action, UAVEnv
+from .geometry import MapFrame, polygon_box, polygon_centroid
+from .metrics import EpisodeMetrics, as_dict, episode_metrics, metrics_table, summarise
+from .parsing import parse_completion
+from .planner import fly_to
+from .prompt import navigation_prompt
+from .render import render_episode
+
+QUERIES_PER_EPISODE = 2
+ACTIONS_PER_QUERY = 75
+
+
+@dataclass(frozen=True)
+class Query:
+    """One goal-inference request: the episode, the map image at the current pose and its prompt."""
+
+    episode: Episode
+    prompt: list[dict]
+    image: np.ndarray
+    frame: MapFrame
+    index: int
+
+    def pil_image(self):
+        from PIL import Image
+
+        return Image.fromarray(self.image)
+
+
+Policy = Callable[[Sequence[Query]], Sequence[str]]
+
+
+def answer(location_px, box_px=None) -> str:
+    """A completion in the paper's format (what the baselines say)."""
+    box = "" if box_px is None else json.dumps({"landmark_bbox": [int(round(v)) for v in box_px]})
+    location = json.dumps({"target_location": [int(round(v)) for v in location_px]})
+    return f"<think>{box}</think><answer>{location}</answer>"
+
+
+class OraclePolicy:
+    """Answers the true target location (and the first landmark's box): checks the loop, SR must be ~100%."""
+
+    name = "oracle"
+
+    def __call__(self, queries):
+        out = []
+        for q in queries:
+            box = q.frame.box_to_pixels(polygon_box(q.episode.landmarks[0].polygon_m)) if q.episode.landmarks else None
+            out.append(answer(q.frame.to_pixel(q.episode.target_m[0], q.episode.target_m[1]), box))
+        return out
+
+
+class LandmarkPolicy:
+    """Answers the centre of the first landmark the description names (the map centre when there is none)."""
+
+    name = "landmark"
+
+    def __call__(self, queries):
+        out = []
+        for q in queries:
+            if q.episode.landmarks:
+                polygon = q.episode.landmarks[0].polygon_m
+                centre = polygon_centroid(polygon)
+                out.append(answer(q.frame.to_pixel(*centre), q.frame.box_to_pixels(polygon_box(polygon))))
+            else:
+                width, height = q.frame.size_px
+                out.append(answer((width / 2, height / 2)))
+        return out
+
+
+class RandomActionPolicy:
+    """The paper's Random baseline: a uniformly random action at every step, without perception."""
+
+    name = "random"
+
+    def __init__(self, seed: int = 0):
+        self.seed = seed
+
+    def fly(self, episode: Episode, env: UAVEnv) -> None:
+        rng = np.random.default_rng([self.seed, episode.object_id, episode.desc_id, len(episode.map_name)])
+        while not env.done:
+            env.step(Action(int(rng.integers(len(Action)))))
+
+
+class HFPolicy:
+    """A transformers vision-language model + processor, batched greedy generation.
+
+    Args:
+        model: e.g. ``Qwen2_5_VLForConditionalGeneration``; generation runs on its device.
+        processor: Its processor (chat template, image processor, tokenizer).
+        max_new_tokens (`int`, defaults to 256): Completion budget.
+        batch_size (`int`, defaults to 4): Queries per ``generate`` call.
+    """
+
+    name = "model"
+
+    def __init__(self, model, processor, max_new_tokens: int = 256, batch_size: int = 4):
+        self.model, self.processor = model, processor
+        self.max_new_tokens, self.batch_size = max_new_tokens, batch_size
+        tokenizer = getattr(processor, "tokenizer", processor)
+        tokenizer.padding_side = "left"
+
+    @staticmethod
+    def messages(query: Query) -> list[dict]:
+        system, user = query.prompt
+        return [
+            {"role": "system", "content": [{"type": "text", "text": system["content"]}]},
+            {"role": "user", "content": [{"type": "image"}, {"type": "text", "text": user["content"]}]},
+        ]
+
+    def __call__(self, queries):
+        import torch
+
+        completions = []
+        for start in range(0, len(queries), self.batch_size):
+            batch = queries[start : start + self.batch_size]
+            texts = [self.processor.apply_chat_template(self.messages(q), add_generation_prompt=True, tokenize=False) for q in batch]
+            inputs = self.processor(text=texts, images=[q.pil_image() for q in batch], padding=True, return_tensors="pt")
+            inputs = inputs.to(self.model.device)
+            with torch.no_grad():
+                output = self.model.generate(**inputs, max_new_tokens=self.max_new_tokens, do_sample=False)
+            new_tokens = output[:, inputs["input_ids"].shape[1] :]
+            completions.extend(self.processor.batch_decode(new_tokens, skip_special_tokens=True))
+        return completions
+
+
+class VLLMPolicy:
+    """A model served by vLLM (``pip install vllm``), greedy; the image goes in as a PIL content part."""
+
+    name = "vllm"
+
+    def __init__(self, model_path: str, max_new_tokens: int = 256, **llm_kwargs):
+        if importlib.util.find_spec("vllm") is None:
+            raise ImportError("VLLMPolicy needs vLLM: `pip install vllm`, or evaluate with the transformers backend.")
+        from vllm import LLM, SamplingParams
+
+        self.llm = LLM(model=model_path, **llm_kwargs)
+        self.params = SamplingParams(max_tokens=max_new_tokens, temperature=0.0)
+
+    def __call__(self, queries):
+        conversations = []
+        for q in queries:
+            system, user = q.prompt
+            conversations.append([
+                {"role": "system", "content": system["content"]},
+                {"role": "user", "content": [{"type": "image_pil", "image_pil": q.pil_image()}, {"type": "text", "text": user["content"]}]},
+            ])
+        return [out.outputs[0].text for out in self.llm.chat(conversations, self.params)]
+
+
+BASELINES = {"oracle": OraclePolicy, "landmark": LandmarkPolicy, "random": RandomActionPolicy}
+
+
+@dataclass
+class EpisodeResult:
+    episode: Episode
+    metrics: EpisodeMetrics
+    failure: str | None = None
+    predictions_px: list = field(default_factory=list)
+    completions: list[str] = field(default_factory=list)
+    actions: int = 0
+
+    def record(self) -> dict:
+        return {
+            "episode_id": self.episode.key,
+            "split": self.episode.split,
+            "tier": self.episode.tier,
+            **as_dict(self.metrics),
+            "actions": self.actions,
+            "failure": self.failure,
+            "predictions_px": self.predictions_px,
+            "completions": self.completions,
+        }
+
+
+@dataclass
+class Evaluation:
+    """Per-episode results and the split's summary (overall and per tier)."""
+
+    split: str
+    policy: str
+    results: list[EpisodeResult]
+
+    @property
+    def summary(self) -> dict:
+        summary = summarise([r.metrics for r in self.results], [r.episode.tier for r in self.results])
+        failures = Counter(r.failure.split(":", 1)[0] for r in self.results if r.failure)
+        return {"split": self.split, "policy": self.policy, **summary, "failures": dict(failures)}
+
+    def table(self) -> str:
+        return metrics_table({self.policy: {self.split: self.summary["overall"]}})
+
+    def write(self, out_dir) -> Path:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / f"episodes_{self.split}.jsonl", "w", encoding="utf-8") as f:
+            for result in self.results:
+                f.write(json.dumps(result.record()) + "\n")
+        (out / f"summary_{self.split}.json").write_text(json.dumps(self.summary, indent=2))
+        (out / f"metrics_{self.split}.md").write_text(self.table() + "\n")
+        return out
+
+
+def _ask(policy: Policy, queries: list[Query]) -> list[str | BaseException]:
+    """Completions for ``queries``; when the batch raises, each query is retried alone to find the culprit(s)."""
+    try:
+        completions = list(policy(queries))
+        if len(completions) != len(queries):
+            raise ValueError(f"the policy returned {len(completions)} completions for {len(queries)} queries")
+        return completions
+    except Exception as batch_error:  # noqa: BLE001 - a policy error fails episodes, it never stops the evaluation
+        if len(queries) == 1:
+            return [batch_error]
+        out = []
+        for query in queries:
+            try:
+                single = list(policy([query]))
+                out.append(single[0] if len(single) == 1 else ValueError(f"{len(single)} completions for 1 query"))
+            except Exception as error:  # noqa: BLE001
+                out.append(error)
+        return out
+
+
+def evaluate(
+    data: CityNav,
+    split: str,
+    policy,
+    *,
+    tier: str | None = None,
+    queries: int = QUERIES_PER_EPISODE,
+    actions_per_query: int = ACTIONS_PER_QUERY,
+    metres_per_pixel: float | None = None,
+    max_pixels: int | None = 1024 * 1024,
+    batch_size: int = 8,
+    limit: int | None = None,
+    out_dir=None,
+) -> Evaluation:
+    """Run the closed loop over a split and return (and, with ``out_dir``, write) the results."""
+    episodes = data.episodes(split, tier=tier).episodes[:limit]
+    if not episodes:
+        raise ValueError(f"No episodes to evaluate in split {split!r} under {data.root}.")
+    results: list[EpisodeResult] = []
+    bar = tqdm(total=len(episodes), desc=f"Evaluating {getattr(policy, 'name', 'policy')} on {split}", unit="episode")
+    for start in range(0, len(episodes), batch_size):
+        batch = episodes[start : start + batch_size]
+        envs = [UAVEnv(e.start, max_actions=queries * actions_per_query) for e in batch]
+        states = [EpisodeResult(e, metrics=None) for e in batch]
+        if isinstance(policy, RandomActionPolicy):
+            for episode, env in zip(batch, envs):
+                policy.fly(episode, env)
+        else:
+            for k in range(queries):
+                active = [i for i, env in enumerate(envs) if states[i].failure is None and not env.done]
+                if not active:
+                    break
+                asked = []
+                for i in active:
+                    rendered = render_episode(data, batch[i], pose=envs[i].pose, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
+                    col, row = rendered.frame.to_pixel(envs[i].pose.x_m, envs[i].pose.y_m)
+                    prompt = navigation_prompt(batch[i].description, (float(col), float(row)))
+                    asked.append(Query(batch[i], prompt, rendered.image, rendered.frame, k))
+                for i, query, completion in zip(active, asked, _ask(policy, asked)):
+                    state, env = states[i], envs[i]
+                    if isinstance(completion, BaseException):
+                        state.failure = f"policy error: {type(completion).__name__}: {completion}"
+                        continue
+                    state.completions.append(completion)
+                    parsed = parse_completion(completion)
+                    location = parsed.target_location
+                    if location is None:
+                        state.failure = "parse: " + "; ".join(p for p in parsed.problems if p.startswith("target"))
+                        continue
+                    state.predictions_px.append([float(v) for v in location])
+                    x, y = query.frame.to_world(location[0], location[1])
+                    fly_to(env, (float(x), float(y), env.pose.z_m), actions_per_query)
+            for env in envs:
+                env.step(Action.STOP)
+        for state, env in zip(states, envs):
+            measured = episode_metrics(env.trajectory, state.episode.target_m)
+            if state.failure is not None:  # a failed episode is a failure, wherever the UAV happened to be
+                measured = EpisodeMetrics(measured.ne_m, False, measured.oracle_success, 0.0, measured.path_length_m, measured.shortest_m)
+            state.metrics = measured
+            state.actions = len(env.actions)
+            results.append(state)
+        bar.update(len(batch))
+    bar.close()
+    evaluation = Evaluation(split, getattr(policy, "name", type(policy).__name__), results)
+    if out_dir is not None:
+        evaluation.write(out_dir)
+    return evaluation

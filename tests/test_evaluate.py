@@ -1,0 +1,43 @@
+import json
+
+from citynav.data import CityNav
+from citynav.evaluate import LandmarkPolicy, OraclePolicy, RandomActionPolicy, evaluate
+
+
+def test_oracle_succeeds_and_random_fails(city_root, tmp_path):
+    data = CityNav(city_root)
+    oracle = evaluate(data, "val_unseen", OraclePolicy(), max_pixels=300 * 300, out_dir=tmp_path)
+    assert oracle.summary["overall"]["SR"] == 100.0 and oracle.summary["overall"]["NE"] < 5.0
+    assert set(oracle.summary["tiers"]) <= {"easy", "medium", "hard"} and oracle.summary["tiers"]
+    lines = (tmp_path / "episodes_val_unseen.jsonl").read_text().splitlines()
+    assert len(lines) == len(data.episodes("val_unseen"))
+    assert json.loads(lines[0])["failure"] is None
+    assert json.loads((tmp_path / "summary_val_unseen.json").read_text())["overall"]["SR"] == 100.0
+    random = evaluate(data, "val_unseen", RandomActionPolicy(), max_pixels=300 * 300)
+    assert random.summary["overall"]["SR"] <= 15.0
+    landmark = evaluate(data, "val_unseen", LandmarkPolicy(), max_pixels=300 * 300)
+    assert landmark.summary["overall"]["NE"] > oracle.summary["overall"]["NE"]
+
+
+def test_a_raising_or_babbling_policy_is_counted_not_dropped(city_root):
+    data = CityNav(city_root)
+    oracle = OraclePolicy()
+    calls = []
+
+    def flaky(queries):
+        calls.append(len(queries))
+        if any(q.episode.object_id % 2 for q in queries):
+            raise RuntimeError("GPU fell over")
+        return oracle(queries)
+
+    evaluation = evaluate(data, "test_unseen", flaky, max_pixels=300 * 300, batch_size=4)
+    episodes = data.episodes("test_unseen")
+    assert len(evaluation.results) == len(episodes)
+    odd = [r for r in evaluation.results if r.episode.object_id % 2]
+    assert odd and all(r.failure.startswith("policy error: RuntimeError: GPU fell over") and not r.metrics.success for r in odd)
+    assert all(r.failure is None and r.metrics.success for r in evaluation.results if not r.episode.object_id % 2)
+    assert evaluation.summary["failures"] == {"policy error": len(odd)}
+
+    babble = evaluate(data, "test_unseen", lambda queries: ["I am not sure."] * len(queries), max_pixels=300 * 300)
+    assert all(r.failure == "parse: target_location: not found" for r in babble.results)
+    assert babble.summary["overall"]["SR"] == 0.0
