@@ -47,3 +47,12 @@ def navigation_prompt(description: str, cur_pose_px: tuple[float, float]) -> lis
         {"role": "system", "content": SYSTEM_MESSAGE},
         {"role": "user", "content": user_prompt(description, cur_pose_px)},
     ]
+
+
+def tokenizer_corpus() -> list[str]:
+    """Text a tokenizer for this task should know: the prompt, the answer format and CityNav's vocabulary."""
+    from .synth import CAR_COLOURS, COMPASS, PARK_NAMES, PLACE_NAMES, ROAD_NAMES, ROOF_COLOURS
+
+    words = list(CAR_COLOURS) + list(ROOF_COLOURS) + COMPASS + PLACE_NAMES + ROAD_NAMES + PARK_NAMES
+    answer = '<think>The target is the white car. {"landmark_bbox": [12, 34, 56, 78]}</think>\n<answer>{"target_location": [90, 12]}</answer>'
+    return [SYSTEM_MESSAGE, USER_TEMPLATE, answer, " ".join(words), "0123456789 [], : car building parked near along"] * 4
