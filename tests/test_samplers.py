@@ -135,4 +135,4 @@ def test_state_dict_refuses_another_stream():
     a = GaussianCurriculumSampler(layout(), np.arange(40.0), total_steps=5, seed=1)
     b = GaussianCurriculumSampler(layout(), np.arange(40.0), total_steps=5, seed=2)
     with pytest.raises(ValueError, match="seed=1"):
-        b.load_state_dict(a.state_dict())
+        b.load_state_dict(*a.state_dict())

@@ -103,7 +103,7 @@ def test_difficulty_column_survives_remove_unused_columns(tmp_path):
         tmp_path, reward_funcs=length_reward, curriculum="naive", remove_unused_columns=True, max_steps=3
     )
     trainer.train()
-    assert trainer.curriculum_sampler.difficulty is not None
+    assert trainer.curriculum_sampler.has_difficulty
     logged = [h["curriculum/difficulty_mean"] for h in trainer.state.log_history if "curriculum/difficulty_mean" in h]
     assert logged == sorted(logged) and len(logged) == 3
 

@@ -10,8 +10,11 @@ GRPOTrainer and RLOOTrainer consume it unchanged; what differs is how each chunk
 
 The step t of a chunk comes from its position in the stream (``ChunkLayout.step_of_chunk``), never from the
 trainer's live step counter, because the dataloader prefetches. Every draw is a pure function of
-``(seed, position in the stream)``: all ranks draw the same indices without communicating, and a resumed run
-(which replays the stream from the start of its epoch and skips what was trained) continues it exactly.
+``(seed, position in the stream)`` and of the curriculum state as of that step (difficulty versions, the
+reward tracker, the adaptive mean; all updated identically on every rank and delayed by
+``update_delay_steps``): all ranks draw the same indices without communicating, and a resumed run (which
+replays the stream from the start of its epoch and skips what was trained) continues it exactly.
+- ``AdaptiveCurriculumSampler``: the Gaussian whose mean follows the observed reward (``adaptive.py``).
 """
 
 from __future__ import annotations
@@ -24,9 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 from torch.utils.data import Sampler
 
+from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
+from .online import RewardTracker, blend
 from .scales import scale_difficulties, validate_difficulties
 from .schedules import mu_at_step
+from .timeline import DifficultyTimeline
 
 # Draws keep this many recent chunks so the trainer can look up what it is training on (prefetch is a few).
 _DRAW_CACHE_SIZE = 64
@@ -142,14 +148,19 @@ class CurriculumSampler(Sampler[int]):
     Args:
         layout (`ChunkLayout`): The stream's shape (TRL's batch accounting).
         difficulty (`array-like` or `None`): One difficulty per dataset row; validated and put on ``difficulty_scale``.
+            May come later through ``set_difficulty`` (e.g. from a DifficultyCallback), before iteration.
         difficulty_scale (`str`, defaults to `"rank"`): ``"raw"``, ``"rank"`` or ``"minmax"`` (see ``scales.py``).
         seed (`int`, defaults to `0`): Seed of every draw, with the chunk's position in the stream.
-        total_steps (`int` or `Callable[[], int]`): Optimizer steps of the whole run, T. A callable is read at
-            each ``__iter__``, so a trainer can hand over ``lambda: trainer.state.max_steps`` before it is known.
+        total_steps (`int` or `Callable[[], int]`): Optimizer steps of the whole run, T. A callable is read when a
+            chunk is drawn, so a trainer can hand over ``lambda: trainer.state.max_steps`` before it is known.
         epoch_source (`Callable[[], int]`, *optional*): Returns the epoch at ``__iter__``. A trainer derives it
             from its completed steps, because after a multi-process mid-epoch resume ``set_epoch`` is never
             called. Without it, ``set_epoch`` sets the epoch, as for any torch sampler.
         difficulty_column (`str`, defaults to `"difficulty"`): Only used to name the column in errors.
+        update_delay_steps (`int`, defaults to `0`): Steps between a state change (observation, difficulty
+            update) and the first draw it affects; must exceed the dataloader's prefetch (checked).
+        tracker (`RewardTracker`, *optional*): Online per-prompt reward EMA, blended in with ``online_weight``.
+        online_weight (`float`, defaults to `0.0`): Weight of the online difficulty ``1 - EMA`` in the blend.
     """
 
     strategy = "base"
@@ -164,35 +175,87 @@ class CurriculumSampler(Sampler[int]):
         total_steps: int | Callable[[], int],
         epoch_source: Callable[[], int] | None = None,
         difficulty_column: str = "difficulty",
+        update_delay_steps: int = 0,
+        tracker: RewardTracker | None = None,
+        online_weight: float = 0.0,
     ):
+        if update_delay_steps < 0:
+            raise ValueError(f"update_delay_steps must be >= 0, got {update_delay_steps}.")
+        if not 0.0 <= online_weight <= 1.0:
+            raise ValueError(f"curriculum_online_weight must lie in [0, 1], got {online_weight}.")
+        if online_weight > 0 and tracker is None:
+            raise ValueError("Blending an online difficulty (online_weight > 0) needs a RewardTracker.")
         self.layout = layout
         self.seed = int(seed)
         self.difficulty_scale = difficulty_scale
         self.difficulty_column = difficulty_column
+        self.update_delay_steps = int(update_delay_steps)
+        self.tracker = tracker
+        self.online_weight = float(online_weight)
+        self.timeline = DifficultyTimeline()
+        self.max_drawn_step = -1
         self._total_steps = total_steps
         self._epoch_source = epoch_source
         self._epoch = 0
         self._draws: OrderedDict[int, ChunkDraw] = OrderedDict()
-        self.difficulty: np.ndarray | None = None
-        self.scaled_difficulty: np.ndarray | None = None
+        self._indexes: OrderedDict[tuple, object] = OrderedDict()
         if difficulty is not None:
-            self._set_difficulty(difficulty)
+            self.set_difficulty(difficulty, effective_step=0)
 
     # -- difficulty ---------------------------------------------------------------------------------------------
-    def _set_difficulty(self, difficulty) -> None:
+    def set_difficulty(self, difficulty, effective_step: int) -> None:
+        """Validate, scale and schedule difficulties for draws at steps >= ``effective_step``."""
         raw = validate_difficulties(difficulty, column=self.difficulty_column, scale=self.difficulty_scale)
         if raw.size != self.layout.num_rows:
             raise ValueError(
                 f"Got {raw.size} difficulties for a dataset of {self.layout.num_rows} rows "
                 f"(column {self.difficulty_column!r})."
             )
-        self.difficulty = raw
-        self.scaled_difficulty = scale_difficulties(raw, self.difficulty_scale)
-        self._on_difficulty_changed()
-        self._draws.clear()
+        self.check_not_drawn(effective_step, "a difficulty update")
+        self.timeline.schedule(scale_difficulties(raw, self.difficulty_scale), effective_step)
 
-    def _on_difficulty_changed(self) -> None:
-        """Hook for subclasses that index the difficulties (sorting, blocks)."""
+    @property
+    def has_difficulty(self) -> bool:
+        return bool(self.timeline)
+
+    def check_not_drawn(self, step: int, what: str) -> None:
+        """Refuse a change that would reach a step whose prompts may already have been drawn (prefetched)."""
+        if step <= self.max_drawn_step:
+            raise RuntimeError(
+                f"{what} would take effect at step {step}, but the dataloader has already drawn the prompts of step "
+                f"{self.max_drawn_step}: it prefetches further than curriculum_update_delay_steps="
+                f"{self.update_delay_steps}. Raise curriculum_update_delay_steps (or lower dataloader_num_workers / "
+                "dataloader_prefetch_factor)."
+            )
+
+    def difficulty_at(self, step: int) -> tuple[tuple, np.ndarray]:
+        """``(key, difficulties on [0, 1])`` in force at ``step``: the timeline's version, blended with the reward
+        tracker's EMA as of ``step - update_delay_steps`` when ``online_weight > 0``."""
+        prior = self.timeline.at(step)
+        if self.online_weight == 0.0:
+            return (prior.version, -1), prior.values
+        through = step - self.update_delay_steps
+        key = (prior.version, self.tracker.through_key(through))
+        cached = self._indexes.get(("values",) + key)
+        if cached is None:
+            cached = blend(prior.values, self.tracker.ema_through(through), self.online_weight)
+            self._remember(("values",) + key, cached)
+        return key, cached
+
+    def index_at(self, step: int, build: Callable[[np.ndarray], object]):
+        """A structure built from the difficulties at ``step`` (sorted order, blocks), cached per version."""
+        key, values = self.difficulty_at(step)
+        full = (build.__name__,) + key
+        index = self._indexes.get(full)
+        if index is None:
+            index = build(values)
+            self._remember(full, index)
+        return index
+
+    def _remember(self, key, value) -> None:
+        self._indexes[key] = value
+        while len(self._indexes) > 8:
+            self._indexes.popitem(last=False)
 
     # -- the stream ---------------------------------------------------------------------------------------------
     @property
@@ -230,10 +293,11 @@ class CurriculumSampler(Sampler[int]):
         if cached is not None:
             return cached
         step = self.layout.step_of_chunk(epoch, chunk)
+        self.max_drawn_step = max(self.max_drawn_step, step)
         rng = np.random.default_rng([self.seed, key])
         indices, mu = self.draw(key, step, self.total_steps, rng)
         indices = np.asarray(indices, dtype=np.int64)
-        difficulty = None if self.scaled_difficulty is None else self.scaled_difficulty[indices]
+        difficulty = self.difficulty_at(step)[1][indices] if self.has_difficulty else None
         draw = ChunkDraw(epoch=epoch, chunk=chunk, step=step, indices=indices, difficulty=difficulty, mu=mu)
         self._draws[key] = draw
         while len(self._draws) > _DRAW_CACHE_SIZE:
@@ -241,33 +305,48 @@ class CurriculumSampler(Sampler[int]):
         return draw
 
     def draw(self, global_chunk: int, step: int, total_steps: int, rng: np.random.Generator):
-        """Return ``(unique row indices, mu or None)`` for one chunk. Must depend only on its arguments."""
+        """Return ``(unique row indices, mu or None)`` for one chunk. Must depend only on its arguments and on
+        the curriculum state as of ``step``."""
         raise NotImplementedError
 
-    def state_dict(self) -> dict:
-        """What a checkpoint needs to check that a resumed run continues the same stream."""
-        return {
+    # -- checkpoints --------------------------------------------------------------------------------------------
+    def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """``(json-able metadata, arrays)``: everything a resumed run needs to continue the same stream."""
+        timeline_meta, arrays = self.timeline.state_dict()
+        meta = {
             "strategy": self.strategy,
             "seed": self.seed,
             "difficulty_scale": self.difficulty_scale,
             "num_rows": self.layout.num_rows,
+            "update_delay_steps": self.update_delay_steps,
+            "online_weight": self.online_weight,
             "layout": {
                 "prompts_per_chunk": self.layout.prompts_per_chunk,
                 "num_generations": self.layout.num_generations,
                 "repeat_count": self.layout.repeat_count,
                 "gradient_accumulation_steps": self.layout.gradient_accumulation_steps,
             },
+            "timeline": timeline_meta,
         }
+        if self.tracker is not None:
+            meta["tracker"], tracker_arrays = self.tracker.state_dict()
+            arrays.update(tracker_arrays)
+        return meta, arrays
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
         """Restore from ``state_dict``; refuses a state saved for a different stream."""
-        mine = self.state_dict()
-        for key in ("strategy", "seed", "difficulty_scale", "num_rows", "layout"):
-            if key in state and state[key] != mine[key]:
+        mine, _ = self.state_dict()
+        for key in ("strategy", "seed", "difficulty_scale", "num_rows", "update_delay_steps", "online_weight", "layout"):
+            if key in meta and meta[key] != mine[key]:
                 raise ValueError(
-                    f"The checkpoint's curriculum state has {key}={state[key]!r} but this run has {mine[key]!r}: "
+                    f"The checkpoint's curriculum state has {key}={meta[key]!r} but this run has {mine[key]!r}: "
                     "resuming would not continue the same stream. Resume with the original settings and dataset."
                 )
+        self.timeline.load_state_dict(meta["timeline"], arrays)
+        if self.tracker is not None and "tracker" in meta:
+            self.tracker.load_state_dict(meta["tracker"], arrays)
+        self._draws.clear()
+        self._indexes.clear()
 
 
 class UniformSampler(CurriculumSampler):
@@ -296,18 +375,12 @@ class GaussianCurriculumSampler(CurriculumSampler):
 
     strategy = "gaussian"
 
-    def __init__(self, layout, difficulty, *, mu0=0.0, sigma=0.3, schedule="linear", power=0.5, **kwargs):
-        if difficulty is None:
-            raise ValueError("The gaussian curriculum needs a difficulty per row.")
+    def __init__(self, layout, difficulty=None, *, mu0=0.0, sigma=0.3, schedule="linear", power=0.5, **kwargs):
         if not sigma > 0:
             raise ValueError(f"curriculum_sigma must be > 0, got {sigma}.")
         self.mu0, self.sigma, self.schedule, self.power = float(mu0), float(sigma), schedule, float(power)
         mu_at_step(0, 2, self.mu0, schedule, self.power)  # rejects an unknown schedule now, not mid-run
-        self._sorted: SortedDifficulty | None = None
         super().__init__(layout, difficulty, **kwargs)
-
-    def _on_difficulty_changed(self) -> None:
-        self._sorted = SortedDifficulty(self.scaled_difficulty)
 
     def mu(self, step: int, total_steps: int) -> float:
         """The Gaussian's mean at ``step``."""
@@ -315,10 +388,47 @@ class GaussianCurriculumSampler(CurriculumSampler):
 
     def draw(self, global_chunk, step, total_steps, rng):
         mu = self.mu(step, total_steps)
-        return self._sorted.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
+        sorted_difficulty = self.index_at(step, SortedDifficulty)
+        return sorted_difficulty.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
 
-    def state_dict(self) -> dict:
-        return {**super().state_dict(), "mu0": self.mu0, "sigma": self.sigma, "schedule": self.schedule}
+    def state_dict(self):
+        meta, arrays = super().state_dict()
+        meta.update(mu0=self.mu0, sigma=self.sigma, schedule=self.schedule)
+        return meta, arrays
+
+
+class AdaptiveCurriculumSampler(GaussianCurriculumSampler):
+    """The same Gaussian, with mu driven by observed rewards (``AdaptiveMu``) instead of by t / T.
+
+    The mean used at step t is the controller's after every observation made at steps
+    ``<= t - update_delay_steps``.
+
+    Args:
+        controller (`AdaptiveMu`): The mean's controller; it starts at its own ``mu0``.
+        Other arguments: see ``GaussianCurriculumSampler`` (``schedule`` and ``power`` are not used).
+    """
+
+    strategy = "adaptive"
+
+    def __init__(self, layout, difficulty=None, *, controller: AdaptiveMu, **kwargs):
+        self.controller = controller
+        super().__init__(layout, difficulty, mu0=controller.mu0, **kwargs)
+
+    def mu(self, step: int, total_steps: int) -> float:
+        return self.controller.mu_through(step - self.update_delay_steps)
+
+    def state_dict(self):
+        meta, arrays = super().state_dict()
+        meta["controller"] = self.controller.state_dict()
+        return meta, arrays
+
+    def load_state_dict(self, meta, arrays):
+        super().load_state_dict(meta, arrays)
+        self.controller.load_state_dict(meta["controller"])
+
+
+def _ranking(values: np.ndarray) -> np.ndarray:
+    return np.argsort(values, kind="stable")
 
 
 class NaiveCurriculumSampler(CurriculumSampler):
@@ -332,21 +442,15 @@ class NaiveCurriculumSampler(CurriculumSampler):
 
     strategy = "naive"
 
-    def __init__(self, layout, difficulty, **kwargs):
-        if difficulty is None:
-            raise ValueError("The naive curriculum needs a difficulty per row.")
-        self._order: np.ndarray | None = None
-        super().__init__(layout, difficulty, **kwargs)
-
-    def _on_difficulty_changed(self) -> None:
-        self._order = np.argsort(self.scaled_difficulty, kind="stable")
-
     def draw(self, global_chunk, step, total_steps, rng):
         n, u = self.layout.num_rows, self.layout.prompts_per_chunk
         chunks = self.layout.chunks_in_run(total_steps)
         position = min(global_chunk / (chunks - 1), 1.0) if chunks > 1 else 0.0
         start = int(round(position * (n - u)))
-        return self._order[start : start + u], None
+        return self.index_at(step, _ranking)[start : start + u], None
 
 
-SAMPLERS = {cls.strategy: cls for cls in (UniformSampler, GaussianCurriculumSampler, NaiveCurriculumSampler)}
+SAMPLERS = {
+    cls.strategy: cls
+    for cls in (UniformSampler, GaussianCurriculumSampler, NaiveCurriculumSampler, AdaptiveCurriculumSampler)
+}

@@ -6,7 +6,10 @@ is TRL's, with three small additions around it:
 - ``_prepare_inputs`` notes which chunk of the stream each micro-batch belongs to, so the curriculum's numbers
   (``curriculum/mu``, the mean and std of the difficulty trained at the step) go into TRL's own metrics and
   reach every ``report_to`` backend;
-- ``_save_checkpoint`` / ``_load_optimizer_and_scheduler`` store and restore the sampler's state beside the
+- ``_calculate_rewards`` hands the rewards TRL has already gathered across ranks to the curriculum (reward
+  tracker, adaptive mean) when the curriculum learns online; every rank sees the same numbers, so the state
+  stays identical without extra communication;
+- ``_save_checkpoint`` / ``_load_optimizer_and_scheduler`` store and restore the curriculum's state beside the
   trainer state (the same place TRL keeps its adaptive-entropy state), so a resume needs nothing else;
 - ``__init__`` validates the difficulty column and the settings, so bad input fails before the first step.
 
@@ -16,21 +19,26 @@ is TRL's, with three small additions around it:
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 from torch.utils.data import IterableDataset
 from transformers.trainer_utils import PREFIX_CHECKPOINT_DIR
 from trl import GRPOConfig, GRPOTrainer, RLOOConfig, RLOOTrainer
 
+from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
+from .online import RewardTracker, normalise_rewards
 from .samplers import SAMPLERS, ChunkDraw, CurriculumSampler
 from .scales import DIFFICULTY_SCALES
 from .schedules import SCHEDULES
 
-CURRICULA = ("none", "uniform", "naive", "gaussian")
+CURRICULA = ("none", "uniform", "naive", "gaussian", "adaptive")
 CURRICULUM_STATE_NAME = "curriculum_state.json"
+CURRICULUM_ARRAYS_NAME = "curriculum_state.npz"
 
 
 @dataclass
@@ -39,8 +47,9 @@ class CurriculumArguments:
 
     Args:
         curriculum (`str`, *optional*, defaults to `"none"`):
-            How each step's prompts are chosen: `"gaussian"` (SA-GCS), `"naive"` (ranked easy to hard over the
-            run), `"uniform"` (random chunks, the paper's Random baseline) or `"none"` (TRL's own sampler).
+            How each step's prompts are chosen: `"gaussian"` (SA-GCS), `"adaptive"` (the same Gaussian, its mean
+            driven by the observed reward), `"naive"` (ranked easy to hard over the run), `"uniform"` (random
+            chunks, the paper's Random baseline) or `"none"` (TRL's own sampler).
         difficulty_column (`str`, *optional*, defaults to `"difficulty"`):
             Dataset column with one difficulty per row (higher is harder). Read from the training dataset even when
             `remove_unused_columns=True` strips it from the batches.
@@ -55,13 +64,32 @@ class CurriculumArguments:
         curriculum_difficulty_scale (`str`, *optional*, defaults to `"rank"`):
             How difficulties are put on [0, 1]: `"rank"` (quantiles), `"minmax"`, or `"raw"` (as given, must lie in
             [0, 1]: the paper literally).
+        curriculum_update_delay_steps (`int` or `None`, *optional*, defaults to `None`):
+            Steps between a change of the curriculum's state (an observed reward, a re-scored difficulty) and the
+            first draw it affects; it must cover the dataloader's prefetch (checked at run time). `None`:
+            `1 + ceil((1 + dataloader_num_workers * prefetch_factor) / gradient_accumulation_steps)`, 2 by default.
+        curriculum_reward_range (`list[float]`, *optional*, defaults to `[0.0, 1.0]`):
+            `[low, high]` of the weighted total reward; rewards are normalised to [0, 1] with it for the reward
+            tracker and the adaptive mean (CityNav's composite reward: `[0, 3]`).
+        curriculum_target_reward (`float` or `None`, *optional*, defaults to `None`):
+            Adaptive only: the total reward (in reward units, inside the range) the mean aims for; `None`: the
+            middle of `curriculum_reward_range`.
+        curriculum_eta (`float`, *optional*, defaults to `0.05`):
+            Adaptive only: the largest move of mu per observation (> 0), on the [0, 1] axis.
+        curriculum_alpha (`float`, *optional*, defaults to `2.0`):
+            Adaptive only: sensitivity, mu += eta * tanh(alpha * (reward - target)) (normalised reward).
+        curriculum_reward_ema (`float`, *optional*, defaults to `0.3`):
+            Weight of a prompt's newest group reward in its EMA, in (0, 1].
+        curriculum_online_weight (`float`, *optional*, defaults to `0.0`):
+            Weight of the online difficulty (1 - reward EMA) blended into the static difficulty for prompts seen
+            so far; 0 keeps the static difficulty.
     """
 
     curriculum: str = field(
         default="none",
         metadata={
-            "help": "How each step's prompts are chosen: 'gaussian' (SA-GCS), 'naive' (ranked easy to hard), "
-            "'uniform' (random chunks) or 'none' (TRL's own sampler).",
+            "help": "How each step's prompts are chosen: 'gaussian' (SA-GCS), 'adaptive' (Gaussian whose mean follows "
+            "the observed reward), 'naive' (ranked easy to hard), 'uniform' (random chunks) or 'none' (TRL's sampler).",
             "choices": list(CURRICULA),
         },
     )
@@ -93,6 +121,29 @@ class CurriculumArguments:
         },
     )
 
+    curriculum_update_delay_steps: int | None = field(
+        default=None,
+        metadata={"help": "Steps between a curriculum state change and the first draw it affects (covers prefetch). "
+                  "None: derived from the dataloader settings."},
+    )
+    curriculum_reward_range: list[float] = field(
+        default_factory=lambda: [0.0, 1.0],
+        metadata={"help": "[low, high] of the weighted total reward, to normalise it to [0, 1].", "nargs": 2},
+    )
+    curriculum_target_reward: float | None = field(
+        default=None,
+        metadata={"help": "Adaptive: total reward the mean aims for (reward units); None = middle of the range."},
+    )
+    curriculum_eta: float = field(default=0.05, metadata={"help": "Adaptive: largest move of mu per observation (> 0)."})
+    curriculum_alpha: float = field(default=2.0, metadata={"help": "Adaptive: tanh sensitivity (> 0)."})
+    curriculum_reward_ema: float = field(
+        default=0.3, metadata={"help": "Weight of a prompt's newest group reward in its EMA, in (0, 1]."}
+    )
+    curriculum_online_weight: float = field(
+        default=0.0,
+        metadata={"help": "Weight of the online difficulty (1 - reward EMA) blended into the static one; 0 = off."},
+    )
+
     def __post_init__(self):
         if self.curriculum not in CURRICULA:
             raise ValueError(f"curriculum must be one of {CURRICULA}, got {self.curriculum!r}.")
@@ -109,7 +160,31 @@ class CurriculumArguments:
             raise ValueError(f"curriculum_mu0 must lie in [0, 1], got {self.curriculum_mu0}.")
         if not self.curriculum_power > 0:
             raise ValueError(f"curriculum_power must be > 0, got {self.curriculum_power}.")
+        if len(self.curriculum_reward_range) != 2 or not self.curriculum_reward_range[0] < self.curriculum_reward_range[1]:
+            raise ValueError(f"curriculum_reward_range must be [low, high] with low < high, got {self.curriculum_reward_range}.")
+        low, high = self.curriculum_reward_range
+        if self.curriculum_target_reward is not None and not low < self.curriculum_target_reward < high:
+            raise ValueError(
+                f"curriculum_target_reward={self.curriculum_target_reward} lies outside the reward's range "
+                f"curriculum_reward_range=[{low}, {high}]: the adaptive mean could only ever move one way."
+            )
+        if not self.curriculum_eta > 0:
+            raise ValueError(f"curriculum_eta must be > 0, got {self.curriculum_eta}.")
+        if not self.curriculum_alpha > 0:
+            raise ValueError(f"curriculum_alpha must be > 0, got {self.curriculum_alpha}.")
+        if not 0.0 < self.curriculum_reward_ema <= 1.0:
+            raise ValueError(f"curriculum_reward_ema must lie in (0, 1], got {self.curriculum_reward_ema}.")
+        if not 0.0 <= self.curriculum_online_weight <= 1.0:
+            raise ValueError(f"curriculum_online_weight must lie in [0, 1], got {self.curriculum_online_weight}.")
+        if self.curriculum_update_delay_steps is not None and self.curriculum_update_delay_steps < 1:
+            raise ValueError(f"curriculum_update_delay_steps must be >= 1, got {self.curriculum_update_delay_steps}.")
         super().__post_init__()
+
+    @property
+    def normalised_target_reward(self) -> float:
+        low, high = self.curriculum_reward_range
+        target = (low + high) / 2 if self.curriculum_target_reward is None else self.curriculum_target_reward
+        return (target - low) / (high - low)
 
 
 @dataclass
@@ -147,9 +222,14 @@ class CurriculumTrainerMixin:
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.curriculum_sampler: CurriculumSampler | None = None
+        self.curriculum_tracker: RewardTracker | None = None
         self._curriculum_position: tuple[int, int] | None = None
+        self._curriculum_chunk: ChunkDraw | None = None
         if self.args.curriculum != "none":
             self.curriculum_sampler = self._build_curriculum_sampler()
+            for callback in self.callback_handler.callbacks:
+                if hasattr(callback, "bind_curriculum_trainer"):
+                    callback.bind_curriculum_trainer(self)
 
     # -- the sampler --------------------------------------------------------------------------------------------
     def _curriculum_layout(self) -> ChunkLayout:
@@ -161,6 +241,18 @@ class CurriculumTrainerMixin:
             gradient_accumulation_steps=self.args.gradient_accumulation_steps,
         )
 
+    def _curriculum_delay(self) -> int:
+        if self.args.curriculum_update_delay_steps is not None:
+            return self.args.curriculum_update_delay_steps
+        workers = self.args.dataloader_num_workers
+        prefetch = (self.args.dataloader_prefetch_factor or 2) * workers if workers > 0 else 0
+        # accelerate's DataLoaderShard fetches one batch ahead of what the Trainer takes, workers add their queue
+        return 1 + math.ceil((1 + prefetch) / self.args.gradient_accumulation_steps)
+
+    def _difficulty_deferred(self) -> bool:
+        """True when a DifficultyCallback will score the training set at train begin."""
+        return any(getattr(cb, "scores_missing_difficulty", False) for cb in self.callback_handler.callbacks)
+
     def _build_curriculum_sampler(self) -> CurriculumSampler:
         args = self.args
         if self.train_dataset is None:
@@ -171,10 +263,16 @@ class CurriculumTrainerMixin:
                 "IterableDataset. Load the dataset without streaming, or use curriculum='none'."
             )
         layout = self._curriculum_layout()
-        needs_difficulty = args.curriculum != "uniform" or args.difficulty_column in (
-            getattr(self.train_dataset, "column_names", None) or []
-        )
-        difficulty = read_column(self.train_dataset, args.difficulty_column) if needs_difficulty else None
+        columns = getattr(self.train_dataset, "column_names", None) or []
+        # uniform draws ignore difficulty (it is only logged), and a DifficultyCallback scores a missing column
+        optional = args.curriculum == "uniform" or self._difficulty_deferred()
+        if optional and args.difficulty_column not in columns:
+            difficulty = None
+        else:
+            difficulty = read_column(self.train_dataset, args.difficulty_column)
+        online = args.curriculum == "adaptive" or args.curriculum_online_weight > 0
+        if online:
+            self.curriculum_tracker = RewardTracker(layout.num_rows, args.curriculum_reward_ema)
         kwargs = {
             "difficulty_scale": args.curriculum_difficulty_scale,
             "seed": args.data_seed if args.data_seed is not None else args.seed,
@@ -182,13 +280,18 @@ class CurriculumTrainerMixin:
             # After a multi-process mid-epoch resume set_epoch is never called: derive the epoch instead.
             "epoch_source": lambda: layout.epoch_of_step(self.state.global_step),
             "difficulty_column": args.difficulty_column,
+            "update_delay_steps": self._curriculum_delay(),
+            "tracker": self.curriculum_tracker,
+            "online_weight": args.curriculum_online_weight,
         }
+        if args.curriculum in ("gaussian", "adaptive"):
+            kwargs.update(sigma=args.curriculum_sigma)
         if args.curriculum == "gaussian":
-            kwargs.update(
-                mu0=args.curriculum_mu0,
-                sigma=args.curriculum_sigma,
-                schedule=args.curriculum_schedule,
-                power=args.curriculum_power,
+            kwargs.update(mu0=args.curriculum_mu0, schedule=args.curriculum_schedule, power=args.curriculum_power)
+        if args.curriculum == "adaptive":
+            kwargs["controller"] = AdaptiveMu(
+                mu0=args.curriculum_mu0, eta=args.curriculum_eta, alpha=args.curriculum_alpha,
+                target=args.normalised_target_reward,
             )
         return SAMPLERS[args.curriculum](layout, difficulty, **kwargs)
 
@@ -223,8 +326,46 @@ class CurriculumTrainerMixin:
 
     def _prepare_inputs(self, generation_batch):
         if self.curriculum_sampler is not None and self.model.training:
-            self._log_curriculum(self._current_chunk())
+            self._curriculum_chunk = self._current_chunk()
+            self._log_curriculum(self._curriculum_chunk)
         return super()._prepare_inputs(generation_batch)
+
+    # -- what training observes ---------------------------------------------------------------------------------
+    def _calculate_rewards(self, inputs, prompts, completions, completion_ids_list):
+        rewards_per_func = super()._calculate_rewards(inputs, prompts, completions, completion_ids_list)
+        if self.curriculum_tracker is not None and self.model.training and self._curriculum_chunk is not None:
+            self._observe(rewards_per_func)
+        return rewards_per_func
+
+    def _observe(self, rewards_per_func: torch.Tensor) -> None:
+        """Per-prompt mean reward of the chunk being generated -> reward tracker (and the adaptive mean)."""
+        chunk = self._curriculum_chunk
+        rewards = rewards_per_func.detach().float().cpu()
+        weights = self.reward_weights.detach().float().cpu()
+        unscorable = torch.isnan(rewards).all(dim=1)
+        total = (rewards * weights).nansum(dim=1)
+        total[unscorable] = float("nan")
+        groups = normalise_rewards(total.numpy(), self.args.curriculum_reward_range).reshape(-1, self.num_generations)
+        if groups.shape[0] != len(chunk.indices):
+            raise RuntimeError(
+                f"Got rewards for {groups.shape[0]} prompt groups while the curriculum's chunk holds {len(chunk.indices)} "
+                "prompts: the trainer's batches no longer follow the sampler's layout."
+            )
+        scored = np.isfinite(groups)
+        counts = scored.sum(axis=1)
+        group_means = np.where(counts > 0, np.where(scored, groups, 0.0).sum(axis=1) / np.maximum(counts, 1), np.nan)
+        sampler = self.curriculum_sampler
+        sampler.check_not_drawn(chunk.step + sampler.update_delay_steps, f"The rewards observed at step {chunk.step}")
+        key = sampler.layout.global_chunk(chunk.epoch, chunk.chunk)
+        if not self.curriculum_tracker.observe(chunk.step, key, chunk.indices, group_means):
+            return  # a resumed run regenerating its first chunk: already observed before the checkpoint
+        controller = getattr(sampler, "controller", None)
+        if controller is not None:
+            finite = group_means[np.isfinite(group_means)]
+            controller.observe(chunk.step, float(finite.mean()) if finite.size else float("nan"))
+        completed = self.state.global_step
+        self.curriculum_tracker.fold(completed - sampler.update_delay_steps)
+        sampler.timeline.prune(completed)
 
     def _log_curriculum(self, draw: ChunkDraw) -> None:
         # One entry per micro-batch: TRL averages a logging window's entries, which weights each chunk by the
@@ -243,8 +384,10 @@ class CurriculumTrainerMixin:
             folder = os.path.join(
                 self._get_output_dir(trial=trial), f"{PREFIX_CHECKPOINT_DIR}-{self.state.global_step}"
             )
+            meta, arrays = self.curriculum_sampler.state_dict()
             with open(os.path.join(folder, CURRICULUM_STATE_NAME), "w", encoding="utf-8") as f:
-                json.dump(self.curriculum_sampler.state_dict(), f, indent=2)
+                json.dump(meta, f, indent=2)
+            np.savez(os.path.join(folder, CURRICULUM_ARRAYS_NAME), **arrays)
 
     def _load_optimizer_and_scheduler(self, checkpoint):
         super()._load_optimizer_and_scheduler(checkpoint)
@@ -257,7 +400,10 @@ class CurriculumTrainerMixin:
                 "so resuming cannot continue its curriculum."
             )
         with open(path, encoding="utf-8") as f:
-            self.curriculum_sampler.load_state_dict(json.load(f))
+            meta = json.load(f)
+        with np.load(os.path.join(checkpoint, CURRICULUM_ARRAYS_NAME)) as stored:
+            arrays = {name: stored[name] for name in stored.files}
+        self.curriculum_sampler.load_state_dict(meta, arrays)
 
 
 class CurriculumGRPOTrainer(CurriculumTrainerMixin, GRPOTrainer):
