@@ -12,3 +12,8 @@ def city_root(tmp_path_factory):
     from factory import synthetic_city
 
     return synthetic_city(tmp_path_factory.mktemp("city"))
+
+
+@pytest.fixture(scope="session")
+def vlm_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("tiny-vlm")

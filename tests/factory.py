@@ -94,3 +94,18 @@ def synthetic_city(root, maps: int = 2, episodes: int = 16, size_m: float = 80.0
     from citynav.synth import synthesize
 
     return synthesize(root, seed=seed, num_maps=maps, episodes_per_map=episodes, size_m=size_m)
+
+
+def tiny_vlm(cache_dir):
+    """``(model, processor, path)``: a tiny random Qwen2.5-VL whose tokenizer knows CityNav's prompt."""
+    from citynav.prompt import tokenizer_corpus
+    from trl_curriculum.offline import tiny_vl
+
+    return tiny_vl(tokenizer_corpus(), cache_dir=cache_dir, max_image_tokens=64)
+
+
+def citynav_grpo_dataset(city_root, split="train_seen", limit=None, max_pixels=112 * 112):
+    from citynav.build import build_dataset
+    from citynav.data import CityNav
+
+    return build_dataset(CityNav(city_root), split, max_pixels=max_pixels, limit=limit)
