@@ -1,0 +1,261 @@
+"""The Semantic-Aware Difficulty Estimator over a ``datasets.Dataset``: a ``difficulty`` column from attention.
+
+For each row: the VLM reads the row's conversational prompt with its image; the target tokens (the span of
+the row's target phrase inside the instruction, or the whole instruction when the phrase is not there) have
+their attention over the image tokens captured in every decoder layer (``attention.py``), fused over layers
+(linear 1..L by default), projected onto the merged patch grid, min-max normalised, upsampled to the image
+size, and compared with the row's target mask: ``difficulty = 1 - SoftIoU(heatmap, mask)``.
+
+Scoring is batched with left padding under ``no_grad``, shows a progress bar, and is resumable: with an
+``out_dir`` every finished batch is appended to ``difficulty_progress.jsonl`` and a rerun skips the rows
+already there. Optional PNG overlays (heatmap over the image, target mask outlined) are for people to look at.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from .attention import AttentionProbe, VLMAdapter, adapter_for, capture_attention, layer_weights
+from .soft_iou import soft_iou
+
+PROGRESS_FILE = "difficulty_progress.jsonl"
+
+
+@dataclass(frozen=True)
+class Heatmap:
+    """One row's fused attention heatmap (``H x W`` in [0, 1], the image's size) and how it was made."""
+
+    values: np.ndarray
+    grid: tuple[int, int]
+    target_tokens: int
+    target_source: str  # "phrase" or "instruction"
+
+
+def as_messages(prompt) -> list[dict]:
+    """A dataset prompt (plain string or messages with string/blocks content) -> messages with one image block
+    in front of the first user text, as Qwen-style chat templates expect."""
+    if isinstance(prompt, str):
+        prompt = [{"role": "user", "content": prompt}]
+    messages, placed = [], False
+    for message in prompt:
+        content = message["content"]
+        if isinstance(content, str):
+            blocks = [{"type": "text", "text": content}]
+        else:
+            blocks = [dict(b) for b in content]
+            placed = placed or any(b.get("type") == "image" for b in blocks)
+        if message["role"] == "user" and not placed:
+            blocks = [{"type": "image"}] + blocks
+            placed = True
+        messages.append({"role": message["role"], "content": blocks})
+    return messages
+
+
+def _instruction(messages) -> str:
+    users = [m for m in messages if m["role"] == "user"]
+    return " ".join(b.get("text", "") for b in users[-1]["content"] if b.get("type") == "text") if users else ""
+
+
+def mask_from(value, size: tuple[int, int]) -> np.ndarray:
+    """A target mask of ``size = (width, height)`` from a polygon (``[[x, y], ...]`` pixels) or an array/image."""
+    width, height = size
+    if value is None:
+        raise ValueError("the row has no target mask")
+    if hasattr(value, "convert"):  # a PIL image
+        value = np.asarray(value.convert("L"))
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim == 2 and array.shape[1] == 2 and array.shape[0] >= 3 and array.shape != (height, width):
+        mask = np.zeros((height, width), dtype=np.uint8)
+        cv2.fillPoly(mask, [np.round(array).astype(np.int32)], 1)
+        return mask.astype(bool)
+    if array.shape != (height, width):
+        raise ValueError(f"a mask must be a polygon [[x, y], ...] or a {height}x{width} array, got shape {array.shape}")
+    return array > 0
+
+
+class DifficultyEstimator:
+    """Attention heatmaps and SA-DE difficulties from a vision-language model and its processor.
+
+    Args:
+        model: e.g. ``Qwen2_5_VLForConditionalGeneration``, loaded with any attention implementation.
+        processor: Its processor.
+        layer_fusion (`str`, defaults to `"linear"`): ``linear`` | ``uniform`` | ``last_k`` | ``single``.
+        last_k (`int`, defaults to 4), layer (`int`, defaults to -1): For ``last_k`` / ``single``.
+        adapter (`VLMAdapter`, *optional*): Chosen from the model type when not given.
+    """
+
+    def __init__(self, model, processor, layer_fusion: str = "linear", last_k: int = 4, layer: int = -1, adapter: VLMAdapter | None = None):
+        self.model, self.processor = model, processor
+        self.adapter = adapter or adapter_for(model)
+        self.layer_fusion, self.last_k, self.layer = layer_fusion, last_k, layer
+        self.tokenizer = getattr(processor, "tokenizer", processor)
+        layer_weights(self.adapter.text_config(model).num_hidden_layers, layer_fusion, last_k, layer)  # validate now
+
+    def _inputs(self, messages_batch, images, targets):
+        texts = [self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch]
+        self.tokenizer.padding_side = "left"
+        inputs = self.processor(text=texts, images=images, padding=True, return_tensors="pt")
+        grids = self.adapter.image_grids(inputs)
+        if len(grids) != len(texts):
+            raise ValueError(f"Each row needs exactly one image; got {len(grids)} images for {len(texts)} rows.")
+        image_id = self.adapter.image_token_id(self.model)
+        length = inputs["input_ids"].shape[1]
+        queries, sources = [], []
+        for i, (text, grid, target, messages) in enumerate(zip(texts, grids, targets, messages_batch)):
+            expanded = self.adapter.expand_image_placeholders(text, [grid], self.processor)
+            encoded = self.tokenizer(expanded, add_special_tokens=False, return_offsets_mapping=True)
+            pad = length - len(encoded["input_ids"])
+            row = inputs["input_ids"][i, pad:].tolist()
+            if row != encoded["input_ids"]:
+                raise ValueError("Re-tokenising the prompt did not reproduce the processor's input ids; the adapter's "
+                                 "placeholder expansion does not match this processor.")
+            after_image = expanded.rfind(self.processor.image_token) + len(self.processor.image_token)
+            span, source = _span(expanded, after_image, target, _instruction(messages))
+            tokens = [pad + t for t, (a, b) in enumerate(encoded["offset_mapping"]) if a < span[1] and b > span[0] and b > a]
+            if not tokens:
+                raise ValueError(f"Row {i}: no token covers the target text {expanded[span[0]:span[1]]!r}.")
+            queries.append(tokens)
+            sources.append(source)
+        images_at = [(inputs["input_ids"][i] == image_id).nonzero().flatten().tolist() for i in range(len(texts))]
+        for i, (grid, positions) in enumerate(zip(grids, images_at)):
+            if len(positions) != grid[0] * grid[1]:
+                raise ValueError(f"Row {i}: {len(positions)} image tokens for a {grid[0]}x{grid[1]} grid.")
+        probe = AttentionProbe(
+            query_index=_pad([q for q in queries]),
+            query_valid=_pad([[1] * len(q) for q in queries]).bool(),
+            image_index=_pad(images_at),
+            image_valid=_pad([[1] * len(p) for p in images_at]).bool(),
+            attention_mask=inputs["attention_mask"],
+        )
+        return inputs, probe, grids, queries, sources
+
+    @torch.no_grad()
+    def heatmaps(self, prompts, images, targets) -> list[Heatmap]:
+        """Heatmaps of a batch of rows: prompts (str or messages), PIL images, target phrases (or None)."""
+        messages = [as_messages(p) for p in prompts]
+        images = [img.convert("RGB") if hasattr(img, "convert") else img for img in images]
+        inputs, probe, grids, queries, sources = self._inputs(messages, images, targets)
+        device = next(self.model.parameters()).device
+        inputs = inputs.to(device)
+        probe = AttentionProbe(**{k: getattr(probe, k).to(device) for k in ("query_index", "query_valid", "image_index", "image_valid", "attention_mask")})
+        was_training = self.model.training
+        self.model.eval()
+        try:
+            with capture_attention(self.model, probe, self.adapter):
+                self.adapter.decoder(self.model)(**inputs)
+        finally:
+            self.model.train(was_training)
+        stacked = probe.stacked().cpu().double().numpy()  # (layers, B, N)
+        weights = layer_weights(stacked.shape[0], self.layer_fusion, self.last_k, self.layer)
+        fused = np.tensordot(weights, stacked, axes=1)  # (B, N)
+        out = []
+        for i, (grid, image) in enumerate(zip(grids, images)):
+            cells = fused[i, : grid[0] * grid[1]].reshape(grid)
+            low, high = cells.min(), cells.max()
+            cells = (cells - low) / (high - low) if high > low else np.zeros_like(cells)
+            width, height = image.size if hasattr(image, "size") and not isinstance(image, np.ndarray) else (image.shape[1], image.shape[0])
+            values = np.clip(cv2.resize(cells, (width, height), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
+            out.append(Heatmap(values=values, grid=grid, target_tokens=len(queries[i]), target_source=sources[i]))
+        return out
+
+
+def _pad(rows: list[list[int]]) -> torch.Tensor:
+    width = max(len(r) for r in rows)
+    return torch.tensor([r + [0] * (width - len(r)) for r in rows], dtype=torch.long)
+
+
+def _span(text: str, start: int, target: str | None, instruction: str) -> tuple[tuple[int, int], str]:
+    """Char span of the target phrase after ``start`` (case-insensitive), else of the whole instruction."""
+    if target:
+        match = re.search(re.escape(target.strip()), text[start:], flags=re.IGNORECASE)
+        if match:
+            return (start + match.start(), start + match.end()), "phrase"
+    if instruction:
+        at = text.rfind(instruction)
+        if at >= 0:
+            return (at, at + len(instruction)), "instruction"
+    return (start, len(text)), "instruction"
+
+
+def overlay(image, heatmap: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """RGB picture: the heatmap colour-mapped (JET) over the image, the target mask outlined in white."""
+    rgb = np.asarray(image.convert("RGB") if hasattr(image, "convert") else image, dtype=np.uint8)
+    colour = cv2.cvtColor(cv2.applyColorMap((heatmap * 255).astype(np.uint8), cv2.COLORMAP_JET), cv2.COLOR_BGR2RGB)
+    blended = cv2.addWeighted(rgb, 0.55, colour, 0.45, 0)
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    cv2.drawContours(blended, contours, -1, (255, 255, 255), max(1, rgb.shape[0] // 200))
+    return blended
+
+
+def score_dataset(
+    estimator: DifficultyEstimator,
+    dataset,
+    *,
+    image_column: str = "image",
+    prompt_column: str = "prompt",
+    target_column: str | None = "target_phrase",
+    mask_column: str = "target_polygon_px",
+    difficulty_column: str = "difficulty",
+    batch_size: int = 4,
+    out_dir=None,
+    overlays_dir=None,
+    show_progress: bool = True,
+):
+    """Score every row; returns the dataset with ``difficulty_column`` (replacing an existing one).
+
+    With ``out_dir``, progress is appended to ``out_dir/difficulty_progress.jsonl`` per batch and a rerun
+    resumes after the rows already scored. Bad columns fail before any scoring, naming what is missing.
+    """
+    needed = [image_column, prompt_column, mask_column] + ([target_column] if target_column else [])
+    missing = [c for c in needed if c not in dataset.column_names]
+    if missing:
+        raise ValueError(f"The dataset has no column(s) {missing} needed for scoring; its columns are {dataset.column_names}.")
+    done: dict[int, float] = {}
+    progress_path = None
+    if out_dir is not None:
+        progress_path = Path(out_dir) / PROGRESS_FILE
+        progress_path.parent.mkdir(parents=True, exist_ok=True)
+        if progress_path.exists():
+            for line in progress_path.read_text().splitlines():
+                entry = json.loads(line)
+                done[int(entry["row"])] = float(entry["difficulty"])
+    if overlays_dir is not None:
+        Path(overlays_dir).mkdir(parents=True, exist_ok=True)
+    todo = [i for i in range(len(dataset)) if i not in done]
+    bar = tqdm(total=len(dataset), initial=len(done), desc="Scoring difficulty (SA-DE)", unit="row", disable=not show_progress)
+    for start in range(0, len(todo), batch_size):
+        rows = todo[start : start + batch_size]
+        batch = dataset.select(rows)
+        images = batch[image_column]
+        targets = batch[target_column] if target_column else [None] * len(rows)
+        maps = estimator.heatmaps(batch[prompt_column], images, targets)
+        entries = []
+        for row, image, heat, mask_value in zip(rows, images, maps, batch[mask_column]):
+            try:
+                mask = mask_from(mask_value, (heat.values.shape[1], heat.values.shape[0]))
+            except ValueError as error:
+                raise ValueError(f"Row {row}, column {mask_column!r}: {error}") from None
+            value = float(1.0 - soft_iou(heat.values, mask))
+            done[row] = value
+            entries.append({"row": row, "difficulty": value, "target_tokens": heat.target_tokens, "target_source": heat.target_source})
+            if overlays_dir is not None:
+                picture = overlay(image, heat.values, mask)
+                cv2.imwrite(str(Path(overlays_dir) / f"row{row:06d}_d{value:.3f}.png"), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        if progress_path is not None:
+            with open(progress_path, "a", encoding="utf-8") as f:
+                for entry in entries:
+                    f.write(json.dumps(entry) + "\n")
+        bar.update(len(rows))
+    bar.close()
+    values = [done[i] for i in range(len(dataset))]
+    if difficulty_column in dataset.column_names:
+        dataset = dataset.remove_columns(difficulty_column)
+    return dataset.add_column(difficulty_column, values)
