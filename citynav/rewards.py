@@ -32,16 +32,23 @@ def goal_accuracy(distance_m: float) -> float:
     return math.exp(-(max(distance_m, SUCCESS_RADIUS_M) - SUCCESS_RADIUS_M) / DECAY_M)
 
 
-def goal_accuracy_reward(completions, target_px, metres_per_pixel, **kwargs) -> list[float]:
-    """Goal accuracy of each completion's ``target_location`` against the row's ``target_px``."""
-    rewards = []
+def goal_accuracy_reward(completions, target_px, metres_per_pixel, log_metric=None, **kwargs) -> list[float]:
+    """Goal accuracy of each completion's ``target_location`` against the row's ``target_px``.
+
+    Inside GRPOTrainer it also logs ``citynav/goal_success``: the fraction of completions within the success
+    radius (the training-time counterpart of SR).
+    """
+    rewards, successes = [], 0
     for completion, target, mpp in zip(completions, target_px, metres_per_pixel):
         location = parse_completion(completion).target_location
         if location is None:
             rewards.append(0.0)
             continue
-        distance_px = math.hypot(location[0] - float(target[0]), location[1] - float(target[1]))
-        rewards.append(goal_accuracy(distance_px * float(mpp)))
+        distance_m = math.hypot(location[0] - float(target[0]), location[1] - float(target[1])) * float(mpp)
+        successes += distance_m <= SUCCESS_RADIUS_M
+        rewards.append(goal_accuracy(distance_m))
+    if log_metric is not None and rewards:
+        log_metric("citynav/goal_success", successes / len(rewards))
     return rewards
 
 

@@ -57,3 +57,10 @@ def test_composite_set_with_weights():
     assert weights == [1.0, 1.0, 1.0]
     columns = {"target_px": [[100, 100]], "metres_per_pixel": [0.1], "landmark_boxes_px": [[[10, 20, 30, 40]]]}
     assert sum(f([done()], **columns)[0] * w for f, w in zip(funcs, weights)) == 3.0
+
+
+def test_goal_success_is_logged_through_trl():
+    logged = {}
+    goal_accuracy_reward([done(location="[100, 100]"), "x"], target_px=[[100, 100]] * 2, metres_per_pixel=[0.1] * 2,
+                         log_metric=lambda name, value: logged.setdefault(name, value))
+    assert logged == {"citynav/goal_success": 0.5}
