@@ -8,7 +8,7 @@
         --model_name_or_path Qwen/Qwen2.5-0.5B-Instruct --dataset_name my_data.jsonl \
         --reward_funcs my_lib.rewards.accuracy --curriculum gaussian --difficulty_column pass_rate_difficulty
 
-With no arguments at all it reads recipes/configs/tiny-cpu/grpo/config_text.yaml.
+Without --config and without a model it reads recipes/configs/tiny-cpu/grpo/config_text.yaml.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from embedded_default import with_embedded_default
 from trl import ModelConfig, ScriptArguments, TrlParser
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
@@ -105,5 +106,5 @@ def main(script_args, training_args, model_args):
 
 if __name__ == "__main__":
     parser = TrlParser((TextCurriculumScriptArguments, CurriculumGRPOConfig, ModelConfig))
-    argv = sys.argv[1:] or ["--config", str(DEFAULT_CONFIG)]
+    argv = with_embedded_default(sys.argv[1:], DEFAULT_CONFIG)
     main(*parser.parse_args_and_config(argv))

@@ -1,27 +1,124 @@
-"""The recipes run end to end on their embedded defaults (offline, CPU)."""
+"""The recipes run end to end on their embedded defaults (offline, CPU); every config parses."""
 
+import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+from factory import text_tokenizer
+from trl import ModelConfig, SFTConfig, TrlParser
+
+from trl_curriculum import CurriculumGRPOConfig
+from trl_curriculum.cli import main as trl_curriculum_main
+from trl_curriculum.offline import build_causal_lm
+
 ROOT = Path(__file__).parent.parent
+RECIPES = ROOT / "recipes"
+sys.path.insert(0, str(RECIPES))
+
+from grpo_citynav import GRPOCityNavArguments  # noqa: E402
+from grpo_text_curriculum import TextCurriculumScriptArguments  # noqa: E402
+from sft_citynav import SFTCityNavArguments  # noqa: E402
 
 
-def run_recipe(script, *args, timeout=300):
+def run(command, timeout=600, cwd=ROOT):
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
-    result = subprocess.run(
-        [sys.executable, str(ROOT / "recipes" / script), *args], cwd=ROOT, env=env, capture_output=True, text=True,
-        timeout=timeout,
-    )
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    result = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-4000:]
     return result.stdout
 
 
 def test_text_curriculum_recipe_runs_two_steps(tmp_path):
-    config = ROOT / "recipes" / "configs" / "tiny-cpu" / "grpo" / "config_text.yaml"
-    out = run_recipe("grpo_text_curriculum.py", "--config", str(config), "--max_steps", "2", "--logging_steps", "1",
-                     "--output_dir", str(tmp_path), "--num_rows", "64")
+    out = run([sys.executable, str(RECIPES / "grpo_text_curriculum.py"), "--max_steps", "2", "--logging_steps", "1",
+               "--output_dir", str(tmp_path), "--num_rows", "64"])
     assert "Trained 2 steps with curriculum='gaussian'" in out
     assert "curriculum/mu: 0.00 -> 1.00" in out
     assert (tmp_path / "model.safetensors").exists()
+
+
+def test_grpo_citynav_embedded_default_end_to_end(tmp_path):
+    out = run([sys.executable, str(RECIPES / "grpo_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "3",
+               "--eval_limit", "3"])
+    assert "check that the pipeline works end to end, not that the method does" in out
+    report = tmp_path / "report"
+    metrics = json.loads((report / "metrics.json").read_text())
+    for split in ("val_seen", "val_unseen"):
+        overall = metrics["evaluations"][split]["overall"]
+        assert overall["episodes"] == 3 and {"NE", "SR", "OSR", "SPL"} <= overall.keys()
+    assert "| val_seen NE↓ |" in (report / "metrics.md").read_text()
+    for plot in ("reward", "success", "mu", "sampled_difficulty", "sampling_drift"):
+        assert plot in metrics["plots"] and (report / f"{plot}.png").stat().st_size > 5000
+    assert (tmp_path / "difficulty" / "difficulty_progress.jsonl").exists()  # SA-DE ran on the training set
+    assert (tmp_path / "model.safetensors").exists() and (tmp_path / "eval" / "episodes_val_seen.jsonl").exists()
+
+
+def test_sft_citynav_embedded_default_runs(tmp_path):
+    out = run([sys.executable, str(RECIPES / "sft_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "2"])
+    assert "SFT loss" in out and (tmp_path / "model.safetensors").exists()
+
+
+def test_eval_recipe_with_the_oracle(tmp_path):
+    out = run([sys.executable, str(RECIPES / "eval_citynav.py"), "--policy", "oracle", "--output_dir", str(tmp_path),
+               "--limit", "4", "--synth_episodes", "12"])
+    assert "| baseline: oracle | " in out and "100.00" in out
+
+
+def test_two_process_tiny_recipe_completes(tmp_path):
+    run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29534",
+         str(RECIPES / "grpo_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "2", "--eval_limit", "2",
+         "--per_device_train_batch_size", "2"])
+    assert (tmp_path / "report" / "metrics.json").exists()
+
+
+CONFIGS = sorted((RECIPES / "configs").rglob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[str(p.relative_to(RECIPES / "configs")) for p in CONFIGS])
+def test_every_config_parses_into_the_right_dataclasses(path):
+    stage = path.parent.name
+    if stage == "sft":
+        types = (SFTCityNavArguments, SFTConfig, ModelConfig)
+    elif path.name == "config_text.yaml":
+        types = (TextCurriculumScriptArguments, CurriculumGRPOConfig, ModelConfig)
+    else:
+        types = (GRPOCityNavArguments, CurriculumGRPOConfig, ModelConfig)
+    # bf16 configs are for GPUs: TrainingArguments refuses them on this CPU machine, so parse them with use_cpu
+    script, training, model = TrlParser(types).parse_args_and_config(["--config", str(path), "--use_cpu", "true"])
+    assert isinstance(training, types[1]) and isinstance(script, types[0])
+    if "Qwen2.5-VL" in str(path):
+        assert model.model_name_or_path == f"Qwen/{path.parts[-3]}" and model.use_peft
+        if stage == "grpo":
+            assert training.curriculum == path.stem.removeprefix("config_")
+            assert (training.learning_rate, training.max_steps, training.num_generations) == (1e-5, 2000, 4)
+            assert training.curriculum_sigma == 0.3 and training.curriculum_mu0 == 0.0 and training.beta == 0.04
+        else:
+            assert (training.learning_rate, training.num_train_epochs) == (2e-5, 2)
+            assert training.per_device_train_batch_size * training.gradient_accumulation_steps * 2 == 16
+
+
+def test_trl_curriculum_grpo_runs_two_steps_on_a_local_dataset(tmp_path, capsys):
+    tokenizer = text_tokenizer()
+    model_dir = tmp_path / "model"
+    build_causal_lm(tokenizer).save_pretrained(model_dir)
+    tokenizer.save_pretrained(model_dir)
+    rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
+    data = tmp_path / "data.jsonl"
+    data.write_text("\n".join(json.dumps(r) for r in rows))
+    trl_curriculum_main([
+        "grpo", "--model_name_or_path", str(model_dir), "--dataset_name", str(data),
+        "--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian",
+        "--output_dir", str(tmp_path / "out"), "--max_steps", "2", "--per_device_train_batch_size", "4",
+        "--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true", "--report_to", "none",
+        "--save_strategy", "no", "--logging_steps", "1",
+    ])
+    assert "Trained 2 steps with curriculum='gaussian'" in capsys.readouterr().out
+    assert (tmp_path / "out" / "model.safetensors").exists()
+
+
+def test_trl_curriculum_grpo_names_a_bad_reward(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        trl_curriculum_main(["grpo", "--model_name_or_path", "x", "--dataset_name", "y", "--reward_funcs", "no_such_reward",
+                             "--output_dir", str(tmp_path), "--use_cpu", "true"])
+    assert "Unknown reward function 'no_such_reward'" in capsys.readouterr().err

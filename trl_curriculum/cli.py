@@ -77,10 +77,21 @@ def parser() -> argparse.ArgumentParser:
     plot.add_argument("--schedule", default="linear", choices=("linear", "cosine", "power"))
     plot.add_argument("--power", type=float, default=0.5)
     plot.set_defaults(run=_plot)
+
+    commands.add_parser("grpo", help="TRL's `trl grpo` script with the curriculum flags (trl-curriculum grpo --help)", add_help=False)
     return root
 
 
 def main(argv=None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["grpo"]:  # TRL's own parser takes it from here (dataclass flags, --config YAML)
+        from .grpo_script import run
+
+        try:
+            return run(argv[1:])
+        except (FileNotFoundError, ValueError) as error:
+            print(f"trl-curriculum grpo: {error}", file=sys.stderr)
+            raise SystemExit(2) from None
     args = parser().parse_args(argv)
     try:
         args.run(args)

@@ -1,0 +1,62 @@
+"""Closed-loop CityNav evaluation of a trained model (or a baseline) over several splits, as the paper's table.
+
+    python recipes/eval_citynav.py --model_name_or_path outputs/my-run --citynav_root /data/citynav
+    python recipes/eval_citynav.py --policy oracle --citynav_root /data/citynav      # check the loop: SR ~100%
+
+Writes per-episode JSONL, summaries and ``report/metrics.md`` (NE, SR, OSR, SPL per split) under --output_dir.
+Without a model or policy it evaluates the embedded tiny default on a synthetic mini-CityNav.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from trl import ModelConfig, TrlParser
+
+from citynav.data import CityNav
+from citynav.evaluate import BASELINES, evaluate
+from citynav.pipeline import CityNavDataArguments, data_root, evaluate_splits, load_vision_model
+from citynav.report import PIPELINE_ONLY_NOTE, write_report
+
+
+@dataclass
+class EvalCityNavArguments(CityNavDataArguments):
+    """Script arguments of the evaluation recipe (plus ``CityNavDataArguments``)."""
+
+    output_dir: str = field(default="outputs/eval-citynav", metadata={"help": "Where results and the report go."})
+    policy: str | None = field(default=None, metadata={"help": "A baseline instead of a model.", "choices": sorted(BASELINES)})
+    splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"], metadata={"help": "Splits to evaluate."})
+    limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
+    queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
+    max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
+    max_new_tokens: int = field(default=256, metadata={"help": "Completion budget of each query."})
+    batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
+    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
+
+
+def main(args, model_args):
+    root = data_root(args, args.output_dir)
+    out = Path(args.output_dir)
+    note = None
+    if args.policy is not None:
+        data = CityNav(root)
+        policy = BASELINES[args.policy]()
+        evaluations = [evaluate(data, split, policy, queries=args.queries, actions_per_query=args.max_actions, limit=args.limit,
+                                max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel, out_dir=out)
+                       for split in args.splits if data.episode_path(split).is_file()]
+        title = f"baseline: {args.policy}"
+    else:
+        model, processor, tiny = load_vision_model(model_args, args.tiny_max_image_tokens)
+        note = PIPELINE_ONLY_NOTE if tiny else None
+        evaluations = evaluate_splits(model, processor, root, args.splits, out, limit=args.limit, queries=args.queries,
+                                      max_actions=args.max_actions, max_new_tokens=args.max_new_tokens,
+                                      batch_size=args.batch_size, max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel)
+        title = model_args.model_name_or_path or "tiny default model"
+    report = write_report(out / "report", [], evaluations, title=title, note=note)
+    print((report / "metrics.md").read_text())
+    return evaluations
+
+
+if __name__ == "__main__":
+    main(*TrlParser((EvalCityNavArguments, ModelConfig)).parse_args_and_config())

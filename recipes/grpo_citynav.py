@@ -1,0 +1,127 @@
+"""SA-GCS on CityNav: data -> SA-DE difficulty -> curriculum GRPO -> closed-loop evaluation -> report.
+
+    # embedded default: a tiny random Qwen2.5-VL (built offline, cached) on a synthetic mini-CityNav, CPU
+    accelerate launch recipes/grpo_citynav.py
+
+    # the paper's setting (see recipes/configs/ and the README)
+    accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/grpo_citynav.py \
+        --config recipes/configs/Qwen2.5-VL-7B-Instruct/grpo/config_gaussian.yaml --citynav_root /data/citynav
+
+Without --config and without a model it reads recipes/configs/tiny-cpu/grpo/config_citynav.yaml. Everything after
+``--config`` overrides the YAML, TRL-style.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from embedded_default import with_embedded_default
+from trl import ModelConfig, TrlParser, get_peft_config
+
+from citynav.pipeline import CityNavDataArguments, cached_dataset, data_root, evaluate_splits, load_vision_model
+from citynav.report import PIPELINE_ONLY_NOTE, write_report
+from citynav.rewards import citynav_reward_funcs
+from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
+from trl_curriculum.difficulty import DifficultyCallback, DifficultyEstimator, score_dataset
+from trl_curriculum.scales import scale_difficulties
+
+DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "grpo" / "config_citynav.yaml"
+
+
+@dataclass
+class GRPOCityNavArguments(CityNavDataArguments):
+    """Script arguments of the CityNav GRPO recipe (plus the data arguments of ``CityNavDataArguments``).
+
+    Args:
+        train_split / train_limit: Episodes to train on.
+        eval_splits / eval_limit: Closed-loop evaluation after training (empty: none).
+        score_difficulty: Score SA-DE with the base model when the training set has no difficulty column.
+        rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
+        eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
+        tiny_max_image_tokens: Visual tokens per image of the embedded tiny model.
+    """
+
+    train_split: str = field(default="train_seen", metadata={"help": "Split to train on."})
+    train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
+    eval_splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"],
+                                   metadata={"help": "Splits evaluated in closed loop after training."})
+    eval_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
+    score_difficulty: bool = field(default=True, metadata={"help": "SA-DE with the base model if there is no difficulty column."})
+    rescore_every_steps: int | None = field(default=None, metadata={"help": "Re-score SA-DE every N steps with the policy."})
+    eval_queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
+    eval_max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
+    eval_max_new_tokens: int = field(default=256, metadata={"help": "Completion budget of each query."})
+    eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
+    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
+
+
+def main(script_args, training_args, model_args):
+    root = data_root(script_args, training_args.output_dir)
+    dataset = cached_dataset(script_args, root, training_args.output_dir, script_args.train_split, "grpo", script_args.train_limit)
+    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
+    if tiny:
+        print(PIPELINE_ONLY_NOTE)
+
+    column = training_args.difficulty_column
+    needs_difficulty = training_args.curriculum not in ("none", "uniform") and column not in dataset.column_names
+    if needs_difficulty and script_args.score_difficulty:  # SA-DE once with the base model, as in the paper
+        dataset = score_dataset(DifficultyEstimator(model, processor), dataset, difficulty_column=column,
+                                out_dir=Path(training_args.output_dir) / "difficulty")
+    funcs, weights = citynav_reward_funcs()
+    if training_args.reward_weights is None:
+        training_args.reward_weights = weights
+    if training_args.curriculum_reward_range == [0.0, 1.0]:
+        training_args.curriculum_reward_range = [0.0, float(sum(training_args.reward_weights))]
+    callbacks = [DifficultyCallback(rescore_every_steps=script_args.rescore_every_steps)] if (
+        script_args.rescore_every_steps or (needs_difficulty and not script_args.score_difficulty)) else []
+
+    trainer = CurriculumGRPOTrainer(
+        model=model,
+        args=training_args,
+        reward_funcs=funcs,
+        train_dataset=dataset,
+        processing_class=processor,
+        peft_config=get_peft_config(model_args),
+        callbacks=callbacks,
+    )
+    trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
+    trainer.save_model(training_args.output_dir)
+    if trainer.accelerator.is_main_process:
+        processor.save_pretrained(training_args.output_dir)
+
+    evaluations = []
+    sharded = trainer.is_deepspeed_enabled and trainer.accelerator.state.deepspeed_plugin.zero_stage == 3 or trainer.is_fsdp_enabled
+    if script_args.eval_splits and trainer.accelerator.is_main_process:
+        if sharded:
+            print(f"Sharded training: evaluate the saved model with recipes/eval_citynav.py --model_name_or_path {training_args.output_dir}")
+        else:
+            evaluations = evaluate_splits(
+                trainer.accelerator.unwrap_model(trainer.model), processor, root, script_args.eval_splits,
+                Path(training_args.output_dir) / "eval", limit=script_args.eval_limit, queries=script_args.eval_queries,
+                max_actions=script_args.eval_max_actions, max_new_tokens=script_args.eval_max_new_tokens,
+                batch_size=script_args.eval_batch_size, max_pixels=script_args.max_pixels,
+                metres_per_pixel=script_args.metres_per_pixel,
+            )
+    if trainer.accelerator.is_main_process:
+        scaled = None
+        if trainer.curriculum_sampler is not None and trainer.curriculum_sampler.has_difficulty:
+            scaled = trainer.curriculum_sampler.timeline.at(trainer.state.global_step).values
+        elif column in dataset.column_names:
+            scaled = scale_difficulties(dataset[column], training_args.curriculum_difficulty_scale)
+        report = write_report(
+            Path(training_args.output_dir) / "report", trainer.state.log_history, evaluations,
+            title=f"GRPO ({training_args.curriculum}) on CityNav {script_args.train_split}",
+            note=PIPELINE_ONLY_NOTE if tiny else None, scaled_difficulty=scaled,
+            sigma=training_args.curriculum_sigma if training_args.curriculum in ("gaussian", "adaptive") else None,
+        )
+        print((report / "metrics.md").read_text())
+        print(f"Report written to {report}")
+    trainer.accelerator.wait_for_everyone()
+    return trainer, evaluations
+
+
+if __name__ == "__main__":
+    parser = TrlParser((GRPOCityNavArguments, CurriculumGRPOConfig, ModelConfig))
+    main(*parser.parse_args_and_config(with_embedded_default(sys.argv[1:], DEFAULT_CONFIG)))

@@ -1,0 +1,102 @@
+"""``trl-curriculum grpo``: TRL's ``trl grpo`` script with the curriculum flags, on any dataset.
+
+It takes TRL's own arguments (``GRPOScriptArguments``, ``ModelConfig``, ``DatasetMixtureConfig``, ``--config``
+YAML) with ``CurriculumGRPOConfig`` in place of ``GRPOConfig``, so a TRL CLI user gains SA-GCS with one flag::
+
+    trl-curriculum grpo --model_name_or_path Qwen/Qwen2.5-0.5B-Instruct --dataset_name my/data \
+        --reward_funcs accuracy_reward --curriculum gaussian --difficulty_column difficulty
+
+Rewards: TRL's named ones (``accuracy_reward``, ``reasoning_accuracy_reward``, ``think_format_reward``) or dotted
+import paths; ``--reward_model_name_or_path`` adds a reward model. ``--dataset_name`` may also be a local
+``save_to_disk`` directory or a .json/.jsonl/.csv/.parquet file.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from pathlib import Path
+
+
+def reward_function(name: str):
+    """A TRL reward by name, or any ``module.function`` import path."""
+    from trl import rewards
+
+    named = {n: getattr(rewards, n) for n in ("accuracy_reward", "reasoning_accuracy_reward", "think_format_reward")}
+    if name in named:
+        return named[name]
+    module, _, attribute = name.rpartition(".")
+    if not module:
+        raise ValueError(f"Unknown reward function {name!r}: use one of {sorted(named)} or an import path 'pkg.module.func'.")
+    sys.path.insert(0, os.getcwd())
+    try:
+        return getattr(importlib.import_module(module), attribute)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f"Cannot import reward function {name!r}: {error}") from None
+
+
+def load_train_dataset(script_args, dataset_args):
+    """``(train, eval or None)`` from a dataset mixture, a hub name, a ``save_to_disk`` directory or a data file."""
+    from datasets import DatasetDict, load_dataset, load_from_disk
+    from trl import get_dataset
+
+    if dataset_args.datasets:
+        loaded = get_dataset(dataset_args)
+    elif script_args.dataset_name is None:
+        raise ValueError("Give --dataset_name (or a --datasets mixture) to train on.")
+    elif Path(script_args.dataset_name).is_dir() and (Path(script_args.dataset_name) / "dataset_info.json").exists():
+        loaded = load_from_disk(script_args.dataset_name)
+    elif Path(script_args.dataset_name).is_file():
+        kind = {".jsonl": "json", ".json": "json", ".csv": "csv", ".parquet": "parquet"}.get(Path(script_args.dataset_name).suffix)
+        if kind is None:
+            raise ValueError(f"Cannot tell the format of {script_args.dataset_name}: use .jsonl, .json, .csv or .parquet.")
+        loaded = load_dataset(kind, data_files=script_args.dataset_name)
+    else:
+        loaded = load_dataset(script_args.dataset_name, name=script_args.dataset_config, streaming=script_args.dataset_streaming)
+    if not isinstance(loaded, DatasetDict) and not hasattr(loaded, "keys"):
+        return loaded, None
+    if script_args.dataset_train_split not in loaded:
+        raise ValueError(f"The dataset has no {script_args.dataset_train_split!r} split; it has {list(loaded)}.")
+    return loaded[script_args.dataset_train_split], loaded.get(script_args.dataset_test_split)
+
+
+def main(script_args, training_args, model_args, dataset_args):
+    from trl import get_peft_config, get_quantization_config
+
+    from .trainer import CurriculumGRPOTrainer
+
+    funcs = [script_args.reward_model_name_or_path] if script_args.reward_model_name_or_path else []
+    funcs += [reward_function(name) for name in script_args.reward_funcs or []]
+    if not funcs:
+        raise ValueError("Give at least one --reward_funcs (or --reward_model_name_or_path).")
+    init = {"revision": model_args.model_revision, "trust_remote_code": training_args.trust_remote_code,
+            "attn_implementation": model_args.attn_implementation, "dtype": model_args.dtype}
+    training_args.model_init_kwargs = {**init, **(training_args.model_init_kwargs or {})}
+    train, evaluation = load_train_dataset(script_args, dataset_args)
+    trainer = CurriculumGRPOTrainer(
+        model=model_args.model_name_or_path,
+        reward_funcs=funcs,
+        args=training_args,
+        train_dataset=train,
+        eval_dataset=evaluation if training_args.eval_strategy != "no" else None,
+        quantization_config=get_quantization_config(model_args),
+        peft_config=get_peft_config(model_args),
+    )
+    trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
+    trainer.save_model(training_args.output_dir)
+    trainer.accelerator.print(f"Trained {trainer.state.global_step} steps with curriculum={training_args.curriculum!r}; "
+                              f"saved to {training_args.output_dir}")
+    if training_args.push_to_hub:
+        trainer.push_to_hub(dataset_name=script_args.dataset_name)
+    return trainer
+
+
+def run(argv: list[str]) -> None:
+    from trl import DatasetMixtureConfig, ModelConfig, TrlParser
+    from trl.scripts.grpo import GRPOScriptArguments
+
+    from .trainer import CurriculumGRPOConfig
+
+    parser = TrlParser((GRPOScriptArguments, CurriculumGRPOConfig, ModelConfig, DatasetMixtureConfig), prog="trl-curriculum grpo")
+    main(*parser.parse_args_and_config(argv, fail_with_unknown_args=False))
