@@ -15,6 +15,7 @@ from datasets import load_from_disk
 
 from .build import build_dataset
 from .data import CityNav
+from .report import PIPELINE_ONLY_NOTE
 from .synth import synthesize
 
 
@@ -37,6 +38,21 @@ class CityNavDataArguments:
     synth_seed: int = field(default=0, metadata={"help": "Seed of the synthetic city."})
     max_pixels: int = field(default=1024 * 1024, metadata={"help": "Pixel budget of each map image."})
     metres_per_pixel: float | None = field(default=None, metadata={"help": "Render at least this coarse (m/px)."})
+
+
+@dataclass
+class CityNavTrainingArguments(CityNavDataArguments):
+    """What a CityNav training recipe trains on (plus ``CityNavDataArguments``).
+
+    Args:
+        train_split (`str`): Split to train on.
+        train_limit (`int` or `None`): Only the first N episodes.
+        tiny_max_image_tokens (`int`): Visual tokens per image of the embedded tiny model (no model given).
+    """
+
+    train_split: str = field(default="train_seen", metadata={"help": "Split to train on."})
+    train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
+    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
 
 
 def data_root(args: CityNavDataArguments, output_dir: str) -> Path:
@@ -87,6 +103,16 @@ def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
     processor = AutoProcessor.from_pretrained(model_args.model_name_or_path, **kwargs)
     model = AutoModelForImageTextToText.from_pretrained(model_args.model_name_or_path, **kwargs)
     return model, processor, False
+
+
+def training_inputs(script_args: CityNavTrainingArguments, model_args, output_dir: str, task: str):
+    """``(data root, training dataset, model, processor, is_tiny)`` for a ``task`` ("grpo" or "sft") recipe."""
+    root = data_root(script_args, output_dir)
+    dataset = cached_dataset(script_args, root, output_dir, script_args.train_split, task, script_args.train_limit)
+    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
+    if tiny:
+        print(PIPELINE_ONLY_NOTE)
+    return root, dataset, model, processor, tiny
 
 
 def evaluate_splits(model, processor, root: Path, splits, out_dir, *, limit=None, queries=2, max_actions=75,

@@ -20,7 +20,7 @@ from pathlib import Path
 from embedded_default import with_embedded_default
 from trl import ModelConfig, TrlParser, get_peft_config
 
-from citynav.pipeline import CityNavDataArguments, cached_dataset, data_root, evaluate_splits, load_vision_model
+from citynav.pipeline import CityNavTrainingArguments, evaluate_splits, training_inputs
 from citynav.report import PIPELINE_ONLY_NOTE, write_report
 from citynav.rewards import citynav_reward_funcs
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
@@ -31,20 +31,16 @@ DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "grpo" / "conf
 
 
 @dataclass
-class GRPOCityNavArguments(CityNavDataArguments):
-    """Script arguments of the CityNav GRPO recipe (plus the data arguments of ``CityNavDataArguments``).
+class GRPOCityNavArguments(CityNavTrainingArguments):
+    """Script arguments of the CityNav GRPO recipe (plus ``CityNavTrainingArguments``).
 
     Args:
-        train_split / train_limit: Episodes to train on.
         eval_splits / eval_limit: Closed-loop evaluation after training (empty: none).
         score_difficulty: Score SA-DE with the base model when the training set has no difficulty column.
         rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
         eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
-        tiny_max_image_tokens: Visual tokens per image of the embedded tiny model.
     """
 
-    train_split: str = field(default="train_seen", metadata={"help": "Split to train on."})
-    train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
     eval_splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"],
                                    metadata={"help": "Splits evaluated in closed loop after training."})
     eval_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
@@ -54,15 +50,10 @@ class GRPOCityNavArguments(CityNavDataArguments):
     eval_max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
     eval_max_new_tokens: int = field(default=256, metadata={"help": "Completion budget of each query."})
     eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
-    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
 
 
 def main(script_args, training_args, model_args):
-    root = data_root(script_args, training_args.output_dir)
-    dataset = cached_dataset(script_args, root, training_args.output_dir, script_args.train_split, "grpo", script_args.train_limit)
-    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
-    if tiny:
-        print(PIPELINE_ONLY_NOTE)
+    root, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, "grpo")
 
     column = training_args.difficulty_column
     needs_difficulty = training_args.curriculum not in ("none", "uniform") and column not in dataset.column_names

@@ -12,33 +12,24 @@ recipes/configs/tiny-cpu/sft/config_citynav.yaml.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from embedded_default import with_embedded_default
 from trl import ModelConfig, SFTConfig, SFTTrainer, TrlParser, get_peft_config
 
-from citynav.pipeline import CityNavDataArguments, cached_dataset, data_root, load_vision_model
-from citynav.report import PIPELINE_ONLY_NOTE
+from citynav.pipeline import CityNavTrainingArguments, training_inputs
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "sft" / "config_citynav.yaml"
 
 
 @dataclass
-class SFTCityNavArguments(CityNavDataArguments):
-    """Script arguments of the CityNav SFT recipe (plus ``CityNavDataArguments``)."""
-
-    train_split: str = field(default="train_seen", metadata={"help": "Split to fine-tune on."})
-    train_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes."})
-    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
+class SFTCityNavArguments(CityNavTrainingArguments):
+    """Script arguments of the CityNav SFT recipe: those of ``CityNavTrainingArguments``."""
 
 
 def main(script_args, training_args, model_args):
-    root = data_root(script_args, training_args.output_dir)
-    dataset = cached_dataset(script_args, root, training_args.output_dir, script_args.train_split, "sft", script_args.train_limit)
-    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
-    if tiny:
-        print(PIPELINE_ONLY_NOTE)
+    _, dataset, model, processor, _ = training_inputs(script_args, model_args, training_args.output_dir, "sft")
     trainer = SFTTrainer(model=model, args=training_args, train_dataset=dataset, processing_class=processor,
                          peft_config=get_peft_config(model_args))
     trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)

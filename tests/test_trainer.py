@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from datasets import Dataset
 from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 from trl.trainer.utils import RepeatSampler
 
