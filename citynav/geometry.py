@@ -121,6 +121,11 @@ class MapFrame:
         return mask.astype(bool)
 
 
+def pixel_distance_m(a_px, b_px, metres_per_pixel: float) -> float:
+    """Ground distance in metres between two pixel positions of an image drawn at ``metres_per_pixel``."""
+    return math.hypot(float(a_px[0]) - float(b_px[0]), float(a_px[1]) - float(b_px[1])) * float(metres_per_pixel)
+
+
 def polygon_box(polygon) -> list[float]:
     """Axis-aligned bounding box ``[x1, y1, x2, y2]`` of a polygon, in the polygon's own units."""
     p = np.asarray(polygon, dtype=np.float64).reshape(-1, 2)

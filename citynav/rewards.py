@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from .geometry import box_iou
+from .geometry import box_iou, pixel_distance_m
 from .parsing import parse_completion
 
 SUCCESS_RADIUS_M = 20.0
@@ -44,7 +44,7 @@ def goal_accuracy_reward(completions, target_px, metres_per_pixel, log_metric=No
         if location is None:
             rewards.append(0.0)
             continue
-        distance_m = math.hypot(location[0] - float(target[0]), location[1] - float(target[1])) * float(mpp)
+        distance_m = pixel_distance_m(location, target, mpp)
         successes += distance_m <= SUCCESS_RADIUS_M
         rewards.append(goal_accuracy(distance_m))
     if log_metric is not None and rewards:

@@ -33,10 +33,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .geometry import MapFrame, polygon_centroid
+from .geometry import OFFICIAL_METRES_PER_PIXEL, MapFrame, polygon_centroid
 
 AREA = "synthtown"
-METRES_PER_PIXEL = 0.1
 ALTITUDE_ABOVE_GROUND_M = 50.0
 DISTRACTOR_RADIUS_M = 40.0
 SIDEWALK_M = 1.5
@@ -129,7 +128,7 @@ class CityGenerator:
 
     @property
     def frame(self) -> MapFrame:
-        return MapFrame(self.x_min, self.y_min + self.size_m, self.size_m, self.size_m, METRES_PER_PIXEL)
+        return MapFrame(self.x_min, self.y_min + self.size_m, self.size_m, self.size_m, OFFICIAL_METRES_PER_PIXEL)
 
     def _add(self, **kwargs) -> SynthObject:
         obj = SynthObject(id=len(self.objects), **kwargs)
@@ -315,7 +314,7 @@ class CityGenerator:
             cv2.fillPoly(heights, px(car.polygon), self.ground_level_m + car.height_m)
         for x, y, radius in self.trees:
             col, row = frame.to_pixel(x, y)
-            r = int(radius / METRES_PER_PIXEL)
+            r = int(frame.metres_to_pixels(radius))
             cv2.circle(rgb, (int(col + r * 0.3), int(row + r * 0.3)), r, (40, 52, 34), -1)
             cv2.circle(rgb, (int(col), int(row)), r, (52, 98, 44), -1)
             cv2.circle(rgb, (int(col - r * 0.3), int(row - r * 0.3)), max(1, r // 2), (72, 122, 58), -1)

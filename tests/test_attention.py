@@ -82,11 +82,14 @@ def test_attention_forced_onto_a_known_patch_lights_the_right_cell(vlm, monkeypa
     assert heat.values[14, 14] < 0.2  # min-max normalised: elsewhere dark
 
 
-def test_target_span_falls_back_to_the_instruction(vlm):
+def test_target_span_falls_back_to_the_description_then_the_instruction(vlm):
     model, processor = vlm
-    heat = DifficultyEstimator(model, processor).heatmaps(PROMPTS, images(), ["white car", "nowhere to be found"])
+    estimator = DifficultyEstimator(model, processor)
+    heat = estimator.heatmaps(PROMPTS, images(), ["white car", "nowhere to be found"])
     assert heat[0].target_source == "phrase" and heat[1].target_source == "instruction"
     assert heat[1].target_tokens > heat[0].target_tokens
+    described = estimator.heatmaps(PROMPTS, images(), ["nowhere", "nowhere"], ["Find the white car parked north of St Mary's Church.", None])
+    assert described[0].target_source == "description" and heat[0].target_tokens < described[0].target_tokens
     for h in heat:
         assert h.values.min() >= 0 and h.values.max() <= 1
 

@@ -1,7 +1,7 @@
 """The Semantic-Aware Difficulty Estimator over a ``datasets.Dataset``: a ``difficulty`` column from attention.
 
 For each row: the VLM reads the row's conversational prompt with its image; the target tokens (the span of
-the row's target phrase inside the instruction, or the whole instruction when the phrase is not there) have
+the row's target phrase inside the instruction; else the whole description; else the whole instruction) have
 their attention over the image tokens captured in every decoder layer (``attention.py``), fused over layers
 (linear 1..L by default), projected onto the merged patch grid, min-max normalised, upsampled to the image
 size, and compared with the row's target mask: ``difficulty = 1 - SoftIoU(heatmap, mask)``.
@@ -36,7 +36,7 @@ class Heatmap:
     values: np.ndarray
     grid: tuple[int, int]
     target_tokens: int
-    target_source: str  # "phrase" or "instruction"
+    target_source: str  # "phrase", "description" or "instruction"
 
 
 def as_messages(prompt) -> list[dict]:
@@ -99,7 +99,7 @@ class DifficultyEstimator:
         self.tokenizer = getattr(processor, "tokenizer", processor)
         layer_weights(self.adapter.text_config(model).num_hidden_layers, layer_fusion, last_k, layer)  # validate now
 
-    def _inputs(self, messages_batch, images, targets):
+    def _inputs(self, messages_batch, images, targets, descriptions=None):
         texts = [self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch]
         self.tokenizer.padding_side = "left"
         inputs = self.processor(text=texts, images=images, padding=True, return_tensors="pt")
@@ -109,7 +109,8 @@ class DifficultyEstimator:
         image_id = self.adapter.image_token_id(self.model)
         length = inputs["input_ids"].shape[1]
         queries, sources = [], []
-        for i, (text, grid, target, messages) in enumerate(zip(texts, grids, targets, messages_batch)):
+        descriptions = descriptions or [None] * len(texts)
+        for i, (text, grid, target, description, messages) in enumerate(zip(texts, grids, targets, descriptions, messages_batch)):
             expanded = self.adapter.expand_image_placeholders(text, [grid], self.processor)
             encoded = self.tokenizer(expanded, add_special_tokens=False, return_offsets_mapping=True)
             pad = length - len(encoded["input_ids"])
@@ -118,7 +119,7 @@ class DifficultyEstimator:
                 raise ValueError("Re-tokenising the prompt did not reproduce the processor's input ids; the adapter's "
                                  "placeholder expansion does not match this processor.")
             after_image = expanded.rfind(self.processor.image_token) + len(self.processor.image_token)
-            span, source = _span(expanded, after_image, target, _instruction(messages))
+            span, source = _span(expanded, after_image, target, description, _instruction(messages))
             tokens = [pad + t for t, (a, b) in enumerate(encoded["offset_mapping"]) if a < span[1] and b > span[0] and b > a]
             if not tokens:
                 raise ValueError(f"Row {i}: no token covers the target text {expanded[span[0]:span[1]]!r}.")
@@ -138,11 +139,12 @@ class DifficultyEstimator:
         return inputs, probe, grids, queries, sources
 
     @torch.no_grad()
-    def heatmaps(self, prompts, images, targets) -> list[Heatmap]:
-        """Heatmaps of a batch of rows: prompts (str or messages), PIL images, target phrases (or None)."""
+    def heatmaps(self, prompts, images, targets, descriptions=None) -> list[Heatmap]:
+        """Heatmaps of a batch of rows: prompts (str or messages), PIL images, target phrases (or None), and
+        optionally the descriptions to fall back on when a phrase is not in the prompt."""
         messages = [as_messages(p) for p in prompts]
         images = [img.convert("RGB") if hasattr(img, "convert") else img for img in images]
-        inputs, probe, grids, queries, sources = self._inputs(messages, images, targets)
+        inputs, probe, grids, queries, sources = self._inputs(messages, images, targets, descriptions)
         device = next(self.model.parameters()).device
         inputs = inputs.to(device)
         probe = AttentionProbe(**{k: getattr(probe, k).to(device) for k in ("query_index", "query_valid", "image_index", "image_valid", "attention_mask")})
@@ -172,12 +174,14 @@ def _pad(rows: list[list[int]]) -> torch.Tensor:
     return torch.tensor([r + [0] * (width - len(r)) for r in rows], dtype=torch.long)
 
 
-def _span(text: str, start: int, target: str | None, instruction: str) -> tuple[tuple[int, int], str]:
-    """Char span of the target phrase after ``start`` (case-insensitive), else of the whole instruction."""
-    if target:
-        match = re.search(re.escape(target.strip()), text[start:], flags=re.IGNORECASE)
-        if match:
-            return (start + match.start(), start + match.end()), "phrase"
+def _span(text: str, start: int, target: str | None, description: str | None, instruction: str) -> tuple[tuple[int, int], str]:
+    """Char span, after ``start`` (case-insensitive), of the target phrase, else of the whole description, else
+    of the whole instruction."""
+    for wanted, source in ((target, "phrase"), (description, "description")):
+        if wanted:
+            match = re.search(re.escape(wanted.strip()), text[start:], flags=re.IGNORECASE)
+            if match:
+                return (start + match.start(), start + match.end()), source
     if instruction:
         at = text.rfind(instruction)
         if at >= 0:
@@ -203,6 +207,7 @@ def score_dataset(
     prompt_column: str = "prompt",
     target_column: str | None = "target_phrase",
     mask_column: str = "target_polygon_px",
+    description_column: str | None = "description",
     difficulty_column: str = "difficulty",
     batch_size: int = 4,
     out_dir=None,
@@ -236,7 +241,8 @@ def score_dataset(
         batch = dataset.select(rows)
         images = batch[image_column]
         targets = batch[target_column] if target_column else [None] * len(rows)
-        maps = estimator.heatmaps(batch[prompt_column], images, targets)
+        descriptions = batch[description_column] if description_column in dataset.column_names else None
+        maps = estimator.heatmaps(batch[prompt_column], images, targets, descriptions)
         entries = []
         for row, image, heat, mask_value in zip(rows, images, maps, batch[mask_column]):
             try:
