@@ -1,7 +1,8 @@
-"""trl-curriculum: curriculum sampling (SA-GCS and baselines) inside TRL's GRPO and RLOO trainers."""
+"""trl-curriculum: curriculum sampling (SA-GCS, adaptive and baselines) inside TRL's GRPO and RLOO trainers."""
 
 from .layout import ChunkLayout
 from .samplers import (
+    AdaptiveCurriculumSampler,
     ChunkDraw,
     CurriculumSampler,
     GaussianCurriculumSampler,
@@ -19,6 +20,7 @@ from .trainer import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "AdaptiveCurriculumSampler",
     "ChunkDraw",
     "ChunkLayout",
     "CurriculumArguments",

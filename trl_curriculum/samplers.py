@@ -6,7 +6,8 @@ GRPOTrainer and RLOOTrainer consume it unchanged; what differs is how each chunk
 - ``GaussianCurriculumSampler`` (SA-GCS): draws the chunk without replacement from
   ``P_i(t) ∝ exp(-(d_i - mu(t))^2 / (2 sigma^2))``, with mu(t) from ``schedules.py``;
 - ``NaiveCurriculumSampler`` (the paper's Naive CL): walks all prompts ranked easy to hard over the run;
-- ``UniformSampler`` (the paper's Random baseline): draws the chunk uniformly without replacement.
+- ``UniformSampler`` (the paper's Random baseline): draws the chunk uniformly without replacement;
+- ``AdaptiveCurriculumSampler``: the Gaussian whose mean follows the observed reward (``adaptive.py``).
 
 The step t of a chunk comes from its position in the stream (``ChunkLayout.step_of_chunk``), never from the
 trainer's live step counter, because the dataloader prefetches. Every draw is a pure function of
@@ -14,7 +15,6 @@ trainer's live step counter, because the dataloader prefetches. Every draw is a 
 reward tracker, the adaptive mean; all updated identically on every rank and delayed by
 ``update_delay_steps``): all ranks draw the same indices without communicating, and a resumed run (which
 replays the stream from the start of its epoch and skips what was trained) continues it exactly.
-- ``AdaptiveCurriculumSampler``: the Gaussian whose mean follows the observed reward (``adaptive.py``).
 """
 
 from __future__ import annotations
