@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 OFFICIAL_METRES_PER_PIXEL = 0.1
@@ -95,9 +94,6 @@ class MapFrame:
     def metres_to_pixels(self, length_m: float) -> float:
         return length_m / self.metres_per_pixel
 
-    def pixels_to_metres(self, length_px: float) -> float:
-        return length_px * self.metres_per_pixel
-
     # -- shapes ------------------------------------------------------------------------------------------------
     def polygon_to_pixels(self, polygon_m) -> np.ndarray:
         """``[[x, y], ...]`` in metres -> ``(n, 2)`` float array of ``[col, row]``."""
@@ -110,15 +106,6 @@ class MapFrame:
         x1, y1, x2, y2 = box_m
         cols, rows = self.to_pixel(np.array([x1, x2]), np.array([y1, y2]))
         return [float(cols.min()), float(rows.min()), float(cols.max()), float(rows.max())]
-
-    def polygon_mask(self, polygon_m) -> np.ndarray:
-        """Boolean ``(height, width)`` mask of a metre polygon on this frame's pixel grid."""
-        width, height = self.size_px
-        mask = np.zeros((height, width), dtype=np.uint8)
-        points = np.round(self.polygon_to_pixels(polygon_m)).astype(np.int32)
-        if len(points) >= 3:
-            cv2.fillPoly(mask, [points], 1)
-        return mask.astype(bool)
 
 
 def pixel_distance_m(a_px, b_px, metres_per_pixel: float) -> float:
@@ -180,6 +167,11 @@ def rotated_square(x_m: float, y_m: float, half_side_m: float, yaw_rad: float) -
 def heading_vector_px(yaw_rad: float) -> tuple[float, float]:
     """Unit heading in pixel axes: rows grow southwards, so a north-pointing yaw (pi/2) is ``(0, -1)``."""
     return math.cos(yaw_rad), -math.sin(yaw_rad)
+
+
+def compass_sector(dx_m: float, dy_m: float) -> int:
+    """Which of 8 compass sectors a direction falls in: 0 east, 1 north-east, 2 north, ... 7 south-east."""
+    return int(round(math.atan2(dy_m, dx_m) / (math.pi / 4))) % 8
 
 
 def wrap_angle(angle_rad: float) -> float:

@@ -41,11 +41,6 @@ class RenderedMap:
     image: np.ndarray
     frame: MapFrame
 
-    def to_pil(self):
-        from PIL import Image
-
-        return Image.fromarray(self.image)
-
     def png_bytes(self, compression: int = 1) -> bytes:
         """PNG-encoded image. Level 1 is ~10x faster than PIL's default on orthophoto noise, ~15% larger."""
         ok, encoded = cv2.imencode(".png", cv2.cvtColor(self.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, compression])

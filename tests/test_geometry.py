@@ -51,11 +51,7 @@ def test_box_iou(a, b, expected):
     assert box_iou(a, b) == pytest.approx(expected)
 
 
-def test_polygon_mask_and_centroid():
-    frame = MapFrame.from_bounds(0.0, 0.0, 10.0, 10.0, 1.0)
-    mask = frame.polygon_mask([(2, 2), (6, 2), (6, 5), (2, 5)])
-    assert mask.shape == (10, 10)
-    assert mask[6, 3] and not mask[2, 3]  # row 6 is y 4 (inside), row 2 is y 8 (outside)
+def test_polygon_centroid():
     assert polygon_centroid([(0, 0), (4, 0), (4, 2), (0, 2)]) == pytest.approx((2.0, 1.0))
 
 
