@@ -19,6 +19,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from trl_curriculum.completions import completion_text
+
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _THINK = re.compile(r"<think>(.*?)</think>", re.DOTALL | re.ASCII)
 _ANSWER = re.compile(r"<answer>(.*?)</answer>", re.DOTALL | re.ASCII)
@@ -54,26 +56,6 @@ class ParsedCompletion:
     @property
     def has_both_blocks(self) -> bool:
         return self.think is not None and self.answer is not None
-
-
-def completion_text(completion) -> str:
-    """Text of a plain completion, or of a conversational one (the assistant messages' contents, joined)."""
-    if isinstance(completion, str):
-        return completion
-    if isinstance(completion, dict):
-        completion = [completion]
-    if isinstance(completion, (list, tuple)):
-        parts = []
-        for message in completion:
-            if not isinstance(message, dict) or message.get("role", "assistant") != "assistant":
-                continue
-            content = message.get("content")
-            if isinstance(content, str):
-                parts.append(content)
-            elif isinstance(content, list):
-                parts.extend(str(block.get("text", "")) for block in content if isinstance(block, dict))
-        return "\n".join(parts)
-    return "" if completion is None else str(completion)
 
 
 def _numbers(match, problems: list[str], field: str) -> tuple[float, ...] | None:

@@ -13,8 +13,6 @@ Without --config and without a model it reads recipes/configs/tiny-cpu/grpo/conf
 
 from __future__ import annotations
 
-import importlib
-import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +21,7 @@ from embedded_default import with_embedded_default
 from trl import ModelConfig, ScriptArguments, TrlParser
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
+from trl_curriculum.grpo_script import load_train_dataset, reward_function
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "grpo" / "config_text.yaml"
 
@@ -33,7 +32,7 @@ class TextCurriculumScriptArguments(ScriptArguments):
 
     Args:
         reward_funcs (`list[str]`, *optional*, defaults to `["trl_curriculum.arithmetic.answer_match_reward"]`):
-            Dotted import paths of reward functions `f(completions, **columns) -> list[float]`.
+            TRL reward names or dotted import paths of reward functions `f(completions, **columns) -> list[float]`.
         num_rows (`int`, *optional*, defaults to `512`):
             Rows of the built-in arithmetic set, used when no `dataset_name` is given.
     """
@@ -45,37 +44,17 @@ class TextCurriculumScriptArguments(ScriptArguments):
     num_rows: int = field(default=512, metadata={"help": "Rows of the built-in arithmetic set (no dataset_name)."})
 
 
-def import_reward(path: str):
-    module, _, name = path.rpartition(".")
-    if not module:
-        raise ValueError(f"Reward function {path!r} must be a dotted path such as 'my_lib.rewards.accuracy'.")
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as error:
-        raise ValueError(f"Cannot import reward function {path!r}: {error}") from error
+def train_dataset(script_args):
+    if script_args.dataset_name is None:
+        from trl_curriculum.arithmetic import arithmetic_dataset
 
-
-def load_train_dataset(script_args):
-    from datasets import load_dataset, load_from_disk
-
-    from trl_curriculum.arithmetic import arithmetic_dataset
-
-    name = script_args.dataset_name
-    if name is None:
         return arithmetic_dataset(script_args.num_rows, seed=0)
-    if os.path.isdir(name) and os.path.exists(os.path.join(name, "dataset_info.json")):
-        return load_from_disk(name)
-    if os.path.isfile(name):
-        kind = {".jsonl": "json", ".json": "json", ".csv": "csv", ".parquet": "parquet"}.get(Path(name).suffix)
-        if kind is None:
-            raise ValueError(f"Cannot tell the format of {name}: use .jsonl, .json, .csv or .parquet.")
-        return load_dataset(kind, data_files=name, split="train")
-    return load_dataset(name, script_args.dataset_config, split=script_args.dataset_train_split)
+    return load_train_dataset(script_args)[0]
 
 
 def main(script_args, training_args, model_args):
-    dataset = load_train_dataset(script_args)
-    reward_funcs = [import_reward(path) for path in script_args.reward_funcs]
+    dataset = train_dataset(script_args)
+    reward_funcs = [reward_function(path) for path in script_args.reward_funcs]
     if model_args.model_name_or_path is None:
         from trl_curriculum.offline import build_causal_lm, build_tokenizer
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from factory import citynav_grpo_dataset, tiny_vlm
 
-from citynav.parsing import completion_text
 from citynav.rewards import citynav_reward_funcs
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
+from trl_curriculum.completions import completion_text
 from trl_curriculum.difficulty import DifficultyCallback
 
 HERE = Path(__file__).parent

@@ -12,6 +12,8 @@ import re
 import numpy as np
 from datasets import Dataset
 
+from .completions import completion_text
+
 _INTEGER = re.compile(r"-?\d+")
 
 
@@ -34,15 +36,6 @@ def arithmetic_dataset(num_rows: int = 512, seed: int = 0) -> Dataset:
         answers.append(str(total))
         difficulty.append(0.5 * (operands - 2) / 2 + 0.5 * (digits - 1) / 2)
     return Dataset.from_dict({"prompt": prompts, "answer": answers, "difficulty": difficulty})
-
-
-def completion_text(completion) -> str:
-    """The text of a plain (str) or conversational (list of messages) completion."""
-    if isinstance(completion, str):
-        return completion
-    if isinstance(completion, list):
-        return " ".join(str(m.get("content", "")) for m in completion if isinstance(m, dict))
-    return ""
 
 
 def answer_match_reward(completions, answer, **kwargs) -> list[float]:

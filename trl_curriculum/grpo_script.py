@@ -36,25 +36,32 @@ def reward_function(name: str):
         raise ValueError(f"Cannot import reward function {name!r}: {error}") from None
 
 
-def load_train_dataset(script_args, dataset_args):
-    """``(train, eval or None)`` from a dataset mixture, a hub name, a ``save_to_disk`` directory or a data file."""
-    from datasets import DatasetDict, load_dataset, load_from_disk
+def load_named_dataset(name: str, config: str | None = None, streaming: bool = False):
+    """A ``save_to_disk`` directory, a .json/.jsonl/.csv/.parquet file, or a hub dataset, by name."""
+    from datasets import load_dataset, load_from_disk
+
+    path = Path(name)
+    if path.is_dir() and (path / "dataset_info.json").exists():
+        return load_from_disk(name)
+    if path.is_file():
+        kind = {".jsonl": "json", ".json": "json", ".csv": "csv", ".parquet": "parquet"}.get(path.suffix)
+        if kind is None:
+            raise ValueError(f"Cannot tell the format of {name}: use .jsonl, .json, .csv or .parquet.")
+        return load_dataset(kind, data_files=name)
+    return load_dataset(name, name=config, streaming=streaming)
+
+
+def load_train_dataset(script_args, dataset_args=None):
+    """``(train, eval or None)`` from a dataset mixture or ``--dataset_name`` (see ``load_named_dataset``)."""
     from trl import get_dataset
 
-    if dataset_args.datasets:
+    if dataset_args is not None and dataset_args.datasets:
         loaded = get_dataset(dataset_args)
     elif script_args.dataset_name is None:
         raise ValueError("Give --dataset_name (or a --datasets mixture) to train on.")
-    elif Path(script_args.dataset_name).is_dir() and (Path(script_args.dataset_name) / "dataset_info.json").exists():
-        loaded = load_from_disk(script_args.dataset_name)
-    elif Path(script_args.dataset_name).is_file():
-        kind = {".jsonl": "json", ".json": "json", ".csv": "csv", ".parquet": "parquet"}.get(Path(script_args.dataset_name).suffix)
-        if kind is None:
-            raise ValueError(f"Cannot tell the format of {script_args.dataset_name}: use .jsonl, .json, .csv or .parquet.")
-        loaded = load_dataset(kind, data_files=script_args.dataset_name)
     else:
-        loaded = load_dataset(script_args.dataset_name, name=script_args.dataset_config, streaming=script_args.dataset_streaming)
-    if not isinstance(loaded, DatasetDict) and not hasattr(loaded, "keys"):
+        loaded = load_named_dataset(script_args.dataset_name, script_args.dataset_config, script_args.dataset_streaming)
+    if not hasattr(loaded, "keys"):
         return loaded, None
     if script_args.dataset_train_split not in loaded:
         raise ValueError(f"The dataset has no {script_args.dataset_train_split!r} split; it has {list(loaded)}.")
