@@ -25,7 +25,7 @@ from datasets.utils.logging import disable_progress_bar, enable_progress_bar, is
 from tqdm.auto import tqdm
 
 from .data import CityNav, Episode
-from .geometry import polygon_box, polygon_centroid
+from .geometry import compass_sector, polygon_box, polygon_centroid
 from .prompt import navigation_prompt
 from .render import RenderedMap, render_episode
 
@@ -100,8 +100,7 @@ def reasoning_trace(episode: Episode, row: dict) -> str:
         landmark = episode.landmarks[0]
         box = [int(round(v)) for v in row["landmark_boxes_px"][0]]
         lx, ly = polygon_centroid(landmark.polygon_m)
-        angle = math.atan2(episode.target_m[1] - ly, episode.target_m[0] - lx)
-        direction = COMPASS_WORDS[int(round(angle / (math.pi / 4))) % 8]
+        direction = COMPASS_WORDS[compass_sector(episode.target_m[0] - lx, episode.target_m[1] - ly)]
         distance = math.hypot(episode.target_m[0] - lx, episode.target_m[1] - ly)
         lines.append(f"The most relevant red-masked landmark is {landmark.name}, "
                      f"{json.dumps({'landmark_bbox': box})}.")

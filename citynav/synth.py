@@ -33,7 +33,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .geometry import OFFICIAL_METRES_PER_PIXEL, MapFrame, polygon_centroid
+from .geometry import OFFICIAL_METRES_PER_PIXEL, MapFrame, compass_sector, polygon_centroid
 
 AREA = "synthtown"
 ALTITUDE_ABOVE_GROUND_M = 50.0
@@ -328,10 +328,6 @@ class CityGenerator:
 COMPASS = ["east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east"]
 
 
-def _compass(dx: float, dy: float) -> str:
-    return COMPASS[int(round(math.atan2(dy, dx) / (math.pi / 4))) % 8]
-
-
 def _outline_distance(point, polygon) -> float:
     """Distance (metres) from a point to a polygon's outline; 0 inside."""
     signed = cv2.pointPolygonTest(np.asarray(polygon, dtype=np.float32).reshape(-1, 1, 2), (float(point[0]), float(point[1])), True)
@@ -359,7 +355,6 @@ def describe(city: CityGenerator, target: SynthObject, rng: np.random.Generator)
     pick = order[0] if rng.random() < 0.6 else order[min(len(order) - 1, int(rng.integers(1, 4)))]
     anchor, anchor_distance = anchors[pick], float(distances[pick])
 
-    kind_word = "car" if target.object_type == "car" else "building"
     if target.object_type == "car":
         phrase = f"{target.colour} car"
     else:
@@ -369,7 +364,7 @@ def describe(city: CityGenerator, target: SynthObject, rng: np.random.Generator)
     if anchor_distance < 6.0:
         relation = rng.choice(["right next to", "beside", "adjacent to"])
     else:
-        direction = _compass(dx, dy)
+        direction = COMPASS[compass_sector(dx, dy)]
         relation = rng.choice([f"{direction} of", f"to the {direction} of", f"on the {direction} side of"])
         if direction in ("east", "west") and rng.random() < 0.3:
             relation = "to the right of" if direction == "east" else "to the left of"
@@ -398,7 +393,7 @@ def describe(city: CityGenerator, target: SynthObject, rng: np.random.Generator)
     distractors = sum(1 for o in same if np.hypot(*(np.array(o.centre) - centre)) <= DISTRACTOR_RADIUS_M)
     return DescribedTarget(
         description=description,
-        target_phrase=phrase if kind_word in phrase else f"{phrase} {kind_word}",
+        target_phrase=phrase,
         landmarks=landmarks,
         surroundings=surroundings,
         factors={"distractors_near": int(distractors), "relations": len(parts), "landmark_distance_m": round(anchor_distance, 2)},

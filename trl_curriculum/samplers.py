@@ -31,7 +31,7 @@ from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
 from .online import RewardTracker, blend
 from .scales import scale_difficulties, validate_difficulties
-from .schedules import mu_at_step
+from .schedules import gaussian_log_weights, mu_at_step
 from .timeline import DifficultyTimeline
 
 # Draws keep this many recent chunks so the trainer can look up what it is training on (prefetch is a few).
@@ -94,35 +94,34 @@ class SortedDifficulty:
         n = self.sorted.size
         if k > n:
             raise ValueError(f"Cannot draw {k} distinct rows from {n}.")
-        inv_two_var = 1.0 / (2.0 * sigma * sigma)
         # Distance from mu to its k-th nearest row bounds the window of rows that can matter.
         pos = int(np.searchsorted(self.sorted, mu))
         near = self.sorted[max(0, pos - k) : min(n, pos + k)]
         kth = np.partition(np.abs(near - mu), k - 1)[k - 1]
-        reach = math.sqrt(kth * kth + _NEGLIGIBLE_LOG_WEIGHT / inv_two_var)
+        reach = math.sqrt(kth * kth + 2.0 * sigma * sigma * _NEGLIGIBLE_LOG_WEIGHT)
         lo = int(np.searchsorted(self.sorted, mu - reach, side="left"))
         hi = int(np.searchsorted(self.sorted, mu + reach, side="right"))
         if hi - lo <= _EXACT_WINDOW_ROWS:
-            picked = lo + self._gumbel_top_k(self.sorted[lo:hi], mu, inv_two_var, k, rng)
+            picked = lo + self._gumbel_top_k(self.sorted[lo:hi], mu, sigma, k, rng)
             return self.order[picked]
-        picked = self._rejection(mu, inv_two_var, k, rng, nearest=float(np.abs(near - mu).min()))
+        picked = self._rejection(mu, sigma, k, rng, nearest=float(np.abs(near - mu).min()))
         if len(picked) < k:
             # Rare (a very uneven block): finish exactly over the window, excluding what was already drawn.
             window = np.arange(lo, hi)
             window = window[~np.isin(window, picked)]
-            rest = self._gumbel_top_k(self.sorted[window], mu, inv_two_var, k - len(picked), rng)
+            rest = self._gumbel_top_k(self.sorted[window], mu, sigma, k - len(picked), rng)
             picked = picked + window[rest].tolist()
         return self.order[np.asarray(picked, dtype=np.int64)]
 
     @staticmethod
-    def _gumbel_top_k(values: np.ndarray, mu: float, inv_two_var: float, k: int, rng) -> np.ndarray:
-        keys = -np.square(values - mu) * inv_two_var + rng.gumbel(size=values.size)
+    def _gumbel_top_k(values: np.ndarray, mu: float, sigma: float, k: int, rng) -> np.ndarray:
+        keys = gaussian_log_weights(values, mu, sigma) + rng.gumbel(size=values.size)
         top = np.argpartition(-keys, k - 1)[:k]
         return top[np.argsort(-keys[top], kind="stable")]
 
-    def _rejection(self, mu: float, inv_two_var: float, k: int, rng, nearest: float) -> list[int]:
+    def _rejection(self, mu: float, sigma: float, k: int, rng, nearest: float) -> list[int]:
         gap = np.maximum(np.maximum(self.block_lows - mu, mu - self.block_highs), nearest)
-        log_bound = -np.square(gap) * inv_two_var
+        log_bound = gaussian_log_weights(gap, 0.0, sigma)  # the largest log-weight any row of the block can have
         mass = np.cumsum(self.block_sizes * np.exp(log_bound - log_bound.max()))
         picked: list[int] = []
         seen: set[int] = set()
@@ -131,7 +130,7 @@ class SortedDifficulty:
             block = np.minimum(np.searchsorted(mass, rng.random(m) * mass[-1], side="right"), mass.size - 1)
             offset = np.minimum((rng.random(m) * self.block_sizes[block]).astype(np.int64), self.block_sizes[block] - 1)
             pos = self.block_starts[block] + offset
-            log_w = -np.square(self.sorted[pos] - mu) * inv_two_var
+            log_w = gaussian_log_weights(self.sorted[pos], mu, sigma)
             accepted = pos[rng.random(m) < np.exp(log_w - log_bound[block])]
             for p in accepted.tolist():
                 if p not in seen:
