@@ -83,7 +83,8 @@ def main(script_args, training_args, model_args):
         processor.save_pretrained(training_args.output_dir)
 
     evaluations = []
-    sharded = trainer.is_deepspeed_enabled and trainer.accelerator.state.deepspeed_plugin.zero_stage == 3 or trainer.is_fsdp_enabled
+    zero3 = trainer.is_deepspeed_enabled and trainer.accelerator.state.deepspeed_plugin.zero_stage == 3
+    sharded = zero3 or trainer.is_fsdp_enabled
     if script_args.eval_splits and trainer.accelerator.is_main_process:
         if sharded:
             print(f"Sharded training: evaluate the saved model with recipes/eval_citynav.py --model_name_or_path {training_args.output_dir}")

@@ -45,7 +45,7 @@ def test_rejection_draw_follows_the_gaussian(monkeypatch, rounds):
 def test_tiny_sigma_draws_the_nearest_rows():
     d = np.linspace(0, 1, 101)
     picked = SortedDifficulty(d).draw(0.5, 1e-9, 3, np.random.default_rng(0))
-    assert picked.tolist() == [50, 49, 51] or sorted(picked.tolist()) == [49, 50, 51]
+    assert sorted(picked.tolist()) == [49, 50, 51]
 
 
 def layout(rows=40, unique=4, gens=2, repeat=1, accum=1):

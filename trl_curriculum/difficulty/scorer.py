@@ -99,7 +99,7 @@ class DifficultyEstimator:
         self.tokenizer = getattr(processor, "tokenizer", processor)
         layer_weights(self.adapter.text_config(model).num_hidden_layers, layer_fusion, last_k, layer)  # validate now
 
-    def _inputs(self, messages_batch, images, targets, descriptions=None):
+    def _inputs(self, messages_batch, images, targets, descriptions=None, device=None):
         texts = [self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch]
         self.tokenizer.padding_side = "left"
         inputs = self.processor(text=texts, images=images, padding=True, return_tensors="pt")
@@ -129,11 +129,12 @@ class DifficultyEstimator:
         for i, (grid, positions) in enumerate(zip(grids, images_at)):
             if len(positions) != grid[0] * grid[1]:
                 raise ValueError(f"Row {i}: {len(positions)} image tokens for a {grid[0]}x{grid[1]} grid.")
+        inputs = inputs.to(device) if device is not None else inputs
         probe = AttentionProbe(
-            query_index=_pad([q for q in queries]),
-            query_valid=_pad([[1] * len(q) for q in queries]).bool(),
-            image_index=_pad(images_at),
-            image_valid=_pad([[1] * len(p) for p in images_at]).bool(),
+            query_index=_pad(queries).to(inputs["input_ids"].device),
+            query_valid=_pad([[1] * len(q) for q in queries]).bool().to(inputs["input_ids"].device),
+            image_index=_pad(images_at).to(inputs["input_ids"].device),
+            image_valid=_pad([[1] * len(p) for p in images_at]).bool().to(inputs["input_ids"].device),
             attention_mask=inputs["attention_mask"],
         )
         return inputs, probe, grids, queries, sources
@@ -144,10 +145,8 @@ class DifficultyEstimator:
         optionally the descriptions to fall back on when a phrase is not in the prompt."""
         messages = [as_messages(p) for p in prompts]
         images = [img.convert("RGB") if hasattr(img, "convert") else img for img in images]
-        inputs, probe, grids, queries, sources = self._inputs(messages, images, targets, descriptions)
         device = next(self.model.parameters()).device
-        inputs = inputs.to(device)
-        probe = AttentionProbe(**{k: getattr(probe, k).to(device) for k in ("query_index", "query_valid", "image_index", "image_valid", "attention_mask")})
+        inputs, probe, grids, queries, sources = self._inputs(messages, images, targets, descriptions, device)
         was_training = self.model.training
         self.model.eval()
         try:
