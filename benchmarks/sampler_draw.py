@@ -58,12 +58,16 @@ def main():
             "gaussian": lambda: GaussianCurriculumSampler(layout, difficulty, total_steps=total),
         }
         for name, factory in factories.items():
+            # setup: validation, scaling and the sorted index (built at the first draw), once per run
             start = time.perf_counter()
-            factory()
+            stream = iter(factory())
+            next(stream)
             setup_ms = (time.perf_counter() - start) * 1e3
-            ms = per_chunk_ms(iter(factory()), chunks)
+            ms = per_chunk_ms(stream, chunks)
             print(f"{rows:>9} {name:>10} {ms:>9.4f} {ms / base_ms:>16.2f} {setup_ms:>9.1f}")
-        narrow = per_chunk_ms(iter(GaussianCurriculumSampler(layout, difficulty, total_steps=total, sigma=0.01)), chunks)
+        stream = iter(GaussianCurriculumSampler(layout, difficulty, total_steps=total, sigma=0.01))
+        next(stream)
+        narrow = per_chunk_ms(stream, chunks)
         print(f"{rows:>9} {'gauss s=.01':>10} {narrow:>9.4f} {narrow / base_ms:>16.2f}")
 
 
