@@ -21,6 +21,7 @@ import uuid
 from collections.abc import Iterable
 
 from datasets import Dataset, Features, Image, List, Sequence, Value
+from datasets.exceptions import DatasetGenerationError
 from datasets.utils.logging import disable_progress_bar, enable_progress_bar, is_progress_bar_enabled
 from tqdm.auto import tqdm
 
@@ -32,6 +33,10 @@ from .render import RenderedMap, render_episode
 TASKS = ("grpo", "sft")
 COMPASS_WORDS = ["east (right)", "north-east (upper right)", "north (up)", "north-west (upper left)", "west (left)",
                  "south-west (lower left)", "south (down)", "south-east (lower right)"]
+
+
+class RowError(ValueError):
+    """A row failed to build; the message names its episode (raised through ``datasets``' generator)."""
 
 
 def _grpo_features(with_difficulty: bool) -> Features:
@@ -113,7 +118,11 @@ def reasoning_trace(episode: Episode, row: dict) -> str:
 
 def _rows(data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixel, max_pixels, total: int):
     for episode in tqdm(episodes, total=total, desc=f"Building {task} rows", unit="episode"):
-        rendered = render_episode(data, episode, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
+        try:
+            rendered = render_episode(data, episode, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
+        except Exception as error:  # noqa: BLE001 - named here, re-raised outside the datasets generator
+            raise RowError(f"episode {episode.key} ({episode.split}): could not render its map image: "
+                           f"{type(error).__name__}: {error}") from error
         row = grpo_row(episode, rendered)
         if "synth_difficulty" in episode.extra:
             row["synth_difficulty"] = float(episode.extra["synth_difficulty"]["score"])
@@ -148,9 +157,13 @@ def build_dataset(
         raise ValueError(f"Unknown task {task!r}; expected one of {TASKS}.")
     episodes = data.episodes(split, tier=tier, strict=strict).episodes
     if limit is not None:
+        if limit < 1:
+            raise ValueError(f"limit must be >= 1 (or None for every episode), got {limit}.")
         episodes = episodes[:limit]
     if not episodes:
         raise ValueError(f"No episodes to build in split {split!r}{' tier ' + tier if tier else ''} under {data.root}.")
+    for map_name in sorted({e.map_name for e in episodes}):  # shared files: checked before the first row
+        data.check_raster(map_name)
     with_difficulty = all("synth_difficulty" in e.extra for e in episodes)
     features = _grpo_features(with_difficulty) if task == "grpo" else _sft_features()
 
@@ -166,6 +179,13 @@ def build_dataset(
     disable_progress_bar()  # ours counts episodes; datasets' would count the same rows again
     try:
         return Dataset.from_generator(rows, features=features, cache_dir=cache_dir, fingerprint=uuid.uuid4().hex)
+    except DatasetGenerationError as error:
+        cause = error.__cause__
+        while cause is not None and not isinstance(cause, RowError):
+            cause = cause.__cause__
+        if cause is None:
+            raise
+        raise RowError(f"{data.root}, split {split!r}: {cause}") from None
     finally:
         if datasets_bar:
             enable_progress_bar()

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
+
+from trl_curriculum.cli_args import CommandParser, add_command, positive_float, positive_int
 
 from .data import SPLITS, TIERS
 
@@ -20,7 +21,7 @@ def _build(args) -> None:
     from .build import build_dataset
     from .data import CityNav
 
-    data = CityNav(args.root)
+    data = CityNav(args.citynav_root)
     dataset = build_dataset(
         data, args.split, task=args.task, tier=args.tier, metres_per_pixel=args.metres_per_pixel,
         max_pixels=args.max_pixels, limit=args.limit, strict=not args.skip_malformed,
@@ -35,7 +36,7 @@ def _render(args) -> None:
     from .data import CityNav
     from .render import render_episode
 
-    data = CityNav(args.root)
+    data = CityNav(args.citynav_root)
     episode = data.episode(args.episode, split=args.split)
     rendered = render_episode(data, episode, metres_per_pixel=args.metres_per_pixel, max_pixels=args.max_pixels)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -47,8 +48,11 @@ def _render(args) -> None:
 
 def _eval(args) -> None:
     from .data import CityNav
-    from .evaluate import BASELINES, HFPolicy, VLLMPolicy, evaluate
+    from .evaluate import BASELINES, HFPolicy, VLLMPolicy, evaluate, refuse_existing_results
 
+    data = CityNav(args.citynav_root)
+    if not args.overwrite:  # before a model is loaded: a collision costs nothing
+        refuse_existing_results(args.out, [args.split])
     if args.policy is not None:
         policy = BASELINES[args.policy]()
     elif args.backend == "vllm":
@@ -61,11 +65,10 @@ def _eval(args) -> None:
         processor = AutoProcessor.from_pretrained(args.model)
         model = AutoModelForImageTextToText.from_pretrained(args.model, dtype="auto")
         policy = HFPolicy(model.eval(), processor, max_new_tokens=args.max_new_tokens, batch_size=args.batch_size)
-    data = CityNav(args.data)
     evaluation = evaluate(
         data, args.split, policy, tier=args.tier, queries=args.queries, actions_per_query=args.max_actions,
         metres_per_pixel=args.metres_per_pixel, max_pixels=args.max_pixels, batch_size=args.batch_size,
-        limit=args.limit, out_dir=args.out,
+        limit=args.limit, out_dir=args.out, overwrite=args.overwrite,
     )
     print(evaluation.table())
     failures = evaluation.summary["failures"]
@@ -75,65 +78,75 @@ def _eval(args) -> None:
 
 
 def _add_scale(parser) -> None:
-    parser.add_argument("--metres-per-pixel", type=float, default=None, help="render at least this coarse (m/px)")
-    parser.add_argument("--max-pixels", type=int, default=1024 * 1024, help="pixel budget of the map image")
+    parser.add_argument("--metres_per_pixel", type=positive_float, default=None,
+                        help="render the map at least this coarse, in metres per pixel (default: as the budget allows)")
+    parser.add_argument("--max_pixels", type=positive_int, default=1024 * 1024,
+                        help="pixel budget of the map image (default: %(default)s, ~1,300 Qwen2.5-VL visual tokens)")
 
 
-def parser() -> argparse.ArgumentParser:
-    root = argparse.ArgumentParser(prog="citynav", description="CityNav data: synthesise, build datasets, render, evaluate.")
-    commands = root.add_subparsers(dest="command", required=True)
+def _add_root(parser) -> None:
+    parser.add_argument("--citynav_root", required=True,
+                        help="CityNav data root: the official files or `citynav synth` output (citynav/, cityrefer/, rgbd/)")
 
-    synth = commands.add_parser("synth", help="write a procedural mini-CityNav in the official layout")
+
+def parser() -> CommandParser:
+    root = CommandParser(prog="citynav", description="CityNav data: synthesise, build datasets, render, evaluate.")
+    commands = root.add_subparsers(dest="command", required=True, parser_class=CommandParser)
+
+    synth = add_command(commands, "synth", _synth, help="write a procedural mini-CityNav in the official layout")
     synth.add_argument("--out", required=True, help="output data root")
-    synth.add_argument("--seed", type=int, default=0)
-    synth.add_argument("--maps", type=int, default=2, help="maps; the last is 'unseen' when there are several")
-    synth.add_argument("--episodes", type=int, default=60, help="episodes per map")
-    synth.add_argument("--size-m", type=float, default=160.0, help="side of each square map in metres")
-    synth.set_defaults(run=_synth)
+    synth.add_argument("--seed", type=int, default=0, help="seed of the city (same seed, same files; default: 0)")
+    synth.add_argument("--maps", type=positive_int, default=2, help="maps; the last is 'unseen' when there are several")
+    synth.add_argument("--episodes", type=positive_int, default=60, help="episodes per map")
+    synth.add_argument("--size_m", type=positive_float, default=160.0, help="side of each square map in metres")
 
-    build = commands.add_parser("build", help="build a GRPO or SFT datasets.Dataset (save_to_disk)")
-    build.add_argument("--root", required=True, help="CityNav data root")
-    build.add_argument("--split", required=True, choices=SPLITS)
+    build = add_command(commands, "build", _build, help="build a GRPO or SFT datasets.Dataset (save_to_disk)")
+    _add_root(build)
+    build.add_argument("--split", required=True, choices=SPLITS, help="which episodes file to build from")
     build.add_argument("--out", required=True, help="output dataset directory")
-    build.add_argument("--task", default="grpo", choices=("grpo", "sft"))
-    build.add_argument("--tier", default=None, choices=TIERS)
-    build.add_argument("--limit", type=int, default=None, help="only the first N episodes")
-    build.add_argument("--skip-malformed", action="store_true", help="skip and count malformed episodes instead of failing")
+    build.add_argument("--task", default="grpo", choices=("grpo", "sft"),
+                       help="grpo: prompt + image + reward columns; sft: messages with a templated answer (default: grpo)")
+    build.add_argument("--tier", default=None, choices=TIERS, help="only one difficulty tier (default: all)")
+    build.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
+    build.add_argument("--skip_malformed", action="store_true",
+                       help="skip and count malformed episodes instead of failing on the first")
     _add_scale(build)
-    build.set_defaults(run=_build)
 
-    render = commands.add_parser("render", help="render the map image of one episode to a PNG")
-    render.add_argument("--root", required=True)
+    render = add_command(commands, "render", _render, help="render the map image of one episode to a PNG")
+    _add_root(render)
     render.add_argument("--episode", required=True, help="episode id 'map_name:object_id:desc_id'")
     render.add_argument("--split", default=None, choices=SPLITS, help="where to look (default: every split)")
     render.add_argument("--out", required=True, help="output PNG")
     _add_scale(render)
-    render.set_defaults(run=_render)
 
-    evaluation = commands.add_parser("eval", help="closed-loop evaluation: NE, SR, OSR, SPL")
-    evaluation.add_argument("--data", required=True, help="CityNav data root")
-    evaluation.add_argument("--split", required=True, choices=SPLITS)
+    evaluation = add_command(commands, "eval", _eval, help="closed-loop evaluation: NE, SR, OSR, SPL")
+    _add_root(evaluation)
+    evaluation.add_argument("--split", required=True, choices=SPLITS, help="which split to evaluate")
     who = evaluation.add_mutually_exclusive_group(required=True)
     who.add_argument("--model", help="model path or hub id (a vision-language model with its processor)")
     who.add_argument("--policy", choices=("random", "landmark", "oracle"), help="a baseline instead of a model")
-    evaluation.add_argument("--out", required=True, help="output directory (episodes_*.jsonl, summary_*.json, metrics_*.md)")
-    evaluation.add_argument("--backend", default="transformers", choices=("transformers", "vllm"))
-    evaluation.add_argument("--tier", default=None, choices=TIERS)
-    evaluation.add_argument("--queries", type=int, default=2, help="goal queries per episode (FlightGPT: 2)")
-    evaluation.add_argument("--max-actions", type=int, default=75, help="planner actions per query (FlightGPT: 75)")
-    evaluation.add_argument("--max-new-tokens", type=int, default=256)
-    evaluation.add_argument("--batch-size", type=int, default=8)
-    evaluation.add_argument("--limit", type=int, default=None, help="only the first N episodes")
+    evaluation.add_argument("--out", required=True,
+                            help="output directory (episodes_<split>.jsonl, summary_<split>.json, metrics_<split>.md)")
+    evaluation.add_argument("--overwrite", action="store_true", help="replace results already in --out")
+    evaluation.add_argument("--backend", default="transformers", choices=("transformers", "vllm"),
+                            help="how --model generates: transformers (default) or vLLM (pip install vllm)")
+    evaluation.add_argument("--tier", default=None, choices=TIERS, help="only one difficulty tier (default: all)")
+    evaluation.add_argument("--queries", type=positive_int, default=2, help="goal queries per episode (FlightGPT: 2)")
+    evaluation.add_argument("--max_actions", type=positive_int, default=75,
+                            help="planner actions per query (FlightGPT: 75)")
+    evaluation.add_argument("--max_new_tokens", type=positive_int, default=512,
+                            help="completion budget of each query (default: %(default)s, training's budget)")
+    evaluation.add_argument("--batch_size", type=positive_int, default=8, help="queries per generate() call")
+    evaluation.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
     _add_scale(evaluation)
-    evaluation.set_defaults(run=_eval)
     return root
 
 
 def main(argv=None) -> None:
-    args = parser().parse_args(argv)
+    args = parser().parse_command(argv)
     try:
         args.run(args)
-    except (FileNotFoundError, ValueError, KeyError) as error:
+    except (FileNotFoundError, FileExistsError, ValueError, KeyError) as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
         print(f"citynav {args.command}: {message}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -170,6 +170,29 @@ def pose_from_record(values) -> Pose:
     raise ValueError(f"a trajectory pose must have 5 (x,y,z,yaw,pitch) or 6 (x,y,z,dx,dy,dz) numbers, got {len(values)}")
 
 
+def _checked_processed(raw, path: Path, shape: str) -> dict:
+    """``processed_descriptions.json`` as loaded, after checking every level of its shape (a shared file: an
+    error names it and stops, whatever the mode)."""
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path} must hold {shape}, got {type(raw).__name__}.")
+    for map_name, objects in raw.items():
+        if not isinstance(objects, dict):
+            raise ValueError(f"{path}, map {map_name!r}: expected {{object_id: [descriptions]}}, got {objects!r:.60}.")
+        for object_id, entries in objects.items():
+            if not isinstance(entries, list):
+                raise ValueError(f"{path}, map {map_name!r}, object {object_id}: expected a list, got {entries!r:.60}.")
+            for index, entry in enumerate(entries):
+                ok = isinstance(entry, dict) and all(
+                    isinstance(entry.get(key) or [], list) for key in ("landmarks", "surroundings")
+                ) and isinstance(entry.get("target") or "", str)
+                if not ok:
+                    raise ValueError(
+                        f"{path}, map {map_name!r}, object {object_id}, description {index}: expected "
+                        f"{{target: str, landmarks: [str], surroundings: [str]}}, got {entry!r:.60}."
+                    )
+    return raw
+
+
 def _normalise_name(name: str) -> str:
     return re.sub(r"[^a-z0-9]", "", name.lower())
 
@@ -193,9 +216,15 @@ def load_map_meta(root: Path | None = None) -> dict[str, MapInfo]:
         for name, meta in data.get("maps", {}).items():
             try:
                 b = meta["bounds_m"]
-                maps[name] = MapInfo(name, float(b["x_min"]), float(b["y_min"]), float(b["x_max"]), float(b["y_max"]), float(meta["ground_level_m"]))
+                info = MapInfo(name, float(b["x_min"]), float(b["y_min"]), float(b["x_max"]), float(b["y_max"]), float(meta["ground_level_m"]))
             except (KeyError, TypeError, ValueError) as error:
                 raise ValueError(f"{path}, map {name!r}: bad metadata ({error!r}); expected ground_level_m and bounds_m.") from None
+            values = (info.x_min_m, info.y_min_m, info.x_max_m, info.y_max_m, info.ground_level_m)
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError(f"{path}, map {name!r}: bounds and ground level must be finite numbers, got {values}.")
+            if not (info.x_max_m > info.x_min_m and info.y_max_m > info.y_min_m):
+                raise ValueError(f"{path}, map {name!r}: bounds_m must have x_max > x_min and y_max > y_min, got {b}.")
+            maps[name] = info
     return maps
 
 
@@ -225,7 +254,11 @@ class CityNav:
             path = self.root / "cityrefer" / "objects.json"
             raw = read_json(path, "CityRefer objects {map: {object_id: {name, object_type, position, dimension, contour, ...}}}")
             objects: dict[str, dict[int, CityObject]] = {}
+            if not isinstance(raw, dict):
+                raise ValueError(f"{path} must hold an object {{map: {{object_id: object}}}}, got {type(raw).__name__}.")
             for map_name, entries in raw.items():
+                if not isinstance(entries, dict):
+                    raise ValueError(f"{path}, map {map_name!r}: expected {{object_id: object}}, got {type(entries).__name__}.")
                 objects[map_name] = {}
                 for object_id, obj in entries.items():
                     try:
@@ -239,7 +272,7 @@ class CityNav:
                             descriptions=tuple(obj.get("descriptions") or ()),
                             contour_m=tuple((float(p[0]), float(p[1])) for p in (obj.get("contour") or ())),
                         )
-                    except (KeyError, TypeError, ValueError, IndexError) as error:
+                    except (AttributeError, KeyError, TypeError, ValueError, IndexError) as error:
                         raise ValueError(f"{path}, map {map_name!r}, object {object_id}: malformed ({error!r}).") from None
             self._objects = objects
         return self._objects
@@ -248,8 +281,18 @@ class CityNav:
     def processed_descriptions(self) -> dict:
         if self._processed is None:
             path = self.root / "cityrefer" / "processed_descriptions.json"
-            self._processed = read_json(path, "processed descriptions {map: {object_id: [{target, landmarks, surroundings}]}}")
+            shape = "processed descriptions {map: {object_id: [{target, landmarks, surroundings}]}}"
+            raw = read_json(path, shape)
+            self._processed = _checked_processed(raw, path, shape)
         return self._processed
+
+    def check_shared_files(self) -> None:
+        """Load and check ``objects.json`` and ``processed_descriptions.json`` (both cached). Called before the
+        first episode is read, so damage to a shared file names that file and stops, in any mode, instead of
+        being blamed on (and skipped with) every episode."""
+        objects, processed = self.objects, self.processed_descriptions
+        if not objects and not processed:
+            logger.warning("%s: objects.json and processed_descriptions.json are both empty", self.root / "cityrefer")
 
     def landmarks(self, map_name: str) -> list[CityObject]:
         return [obj for obj in self.objects.get(map_name, {}).values() if obj.is_landmark]
@@ -280,6 +323,7 @@ class CityNav:
         if not isinstance(records, list):
             raise ValueError(f"{path} must hold a JSON list of episodes, got {type(records).__name__}.")
         tier_of = self._tier_index(split) if tier is None else None
+        self.check_shared_files()
         episodes, skipped = [], []
         for index, record in enumerate(records):
             try:
@@ -317,12 +361,25 @@ class CityNav:
         trajectory = tuple(pose_from_record(p) for p in record["trajectory"])
         if not trajectory:
             raise ValueError("empty trajectory")
+        for index, pose in enumerate(trajectory):
+            if not all(math.isfinite(v) for v in (pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad)):
+                raise ValueError(f"trajectory pose {index} {pose} is not finite")
+        info, start = self.maps[map_name], trajectory[0]
+        if not (info.x_min_m <= start.x_m <= info.x_max_m and info.y_min_m <= start.y_m <= info.y_max_m):
+            raise ValueError(
+                f"start ({start.x_m}, {start.y_m}) lies outside map {map_name}'s bounds "
+                f"x [{info.x_min_m}, {info.x_max_m}], y [{info.y_min_m}, {info.y_max_m}]"
+            )
         target = tuple(float(v) for v in record["target_positions"][-1])
         if len(target) != 3 or not all(math.isfinite(v) for v in target):
             raise ValueError(f"target position {target} is not a finite (x, y, z)")
         description = record["descriptions"][0]
         if not isinstance(description, str) or not description.strip():
             raise ValueError("empty description")
+        if "synth_difficulty" in record:
+            score = record["synth_difficulty"].get("score") if isinstance(record["synth_difficulty"], dict) else None
+            if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
+                raise ValueError(f"synth_difficulty.score {score!r} is not a finite number")
         processed = self._processed_description(map_name, object_id, desc_id)
         landmarks = []
         for name in processed.landmarks if processed else ():
@@ -386,6 +443,20 @@ class CityNav:
             self._store(key, cv2.resize(full, size, interpolation=cv2.INTER_AREA))
         self._rasters.move_to_end(key)
         return self._rasters[key]
+
+    def check_raster(self, map_name: str) -> None:
+        """Check, without decoding it, that the map's orthophoto is there and a readable image (PNG chunks and
+        checksums): a build checks every map it needs before its first row, not an hour into it."""
+        from PIL import Image, UnidentifiedImageError
+
+        path = self.root / "rgbd" / f"{map_name}.png"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} not found: expected the RGB orthophoto of map {map_name}.")
+        try:
+            with Image.open(path) as image:
+                image.verify()
+        except (OSError, SyntaxError, UnidentifiedImageError, ValueError) as error:
+            raise ValueError(f"{path} could not be read as an image (expected an RGB PNG): {error}") from None
 
     def heights(self, map_name: str) -> np.ndarray | None:
         """The map's max-height raster in metres (``rgbd/<map>.tif``), or None when it is not there."""

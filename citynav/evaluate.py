@@ -114,13 +114,13 @@ class HFPolicy:
     Args:
         model: e.g. ``Qwen2_5_VLForConditionalGeneration``; generation runs on its device.
         processor: Its processor (chat template, image processor, tokenizer).
-        max_new_tokens (`int`, defaults to 256): Completion budget.
+        max_new_tokens (`int`, defaults to 512): Completion budget.
         batch_size (`int`, defaults to 4): Queries per ``generate`` call.
     """
 
     name = "model"
 
-    def __init__(self, model, processor, max_new_tokens: int = 256, batch_size: int = 4):
+    def __init__(self, model, processor, max_new_tokens: int = 512, batch_size: int = 4):
         self.model, self.processor = model, processor
         self.max_new_tokens, self.batch_size = max_new_tokens, batch_size
         tokenizer = getattr(processor, "tokenizer", processor)
@@ -155,7 +155,7 @@ class VLLMPolicy:
 
     name = "vllm"
 
-    def __init__(self, model_path: str, max_new_tokens: int = 256, **llm_kwargs):
+    def __init__(self, model_path: str, max_new_tokens: int = 512, **llm_kwargs):
         if importlib.util.find_spec("vllm") is None:
             raise ImportError("VLLMPolicy needs vLLM: `pip install vllm`, or evaluate with the transformers backend.")
         from vllm import LLM, SamplingParams
@@ -216,15 +216,62 @@ class Evaluation:
     def table(self) -> str:
         return metrics_table({self.policy: {self.split: self.summary["overall"]}})
 
-    def write(self, out_dir) -> Path:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        with open(out / f"episodes_{self.split}.jsonl", "w", encoding="utf-8") as f:
-            for result in self.results:
+    def write(self, out_dir, overwrite: bool = False) -> Path:
+        """Write the per-episode JSONL, the summary and the table (refusing to replace earlier results)."""
+        writer = ResultWriter(out_dir, self.split, overwrite=overwrite)
+        writer.append(self.results)
+        return writer.finish(self)
+
+
+def result_paths(out_dir, split: str) -> list[Path]:
+    """The files an evaluation of ``split`` writes into ``out_dir``."""
+    out = Path(out_dir)
+    return [out / f"episodes_{split}.jsonl", out / f"summary_{split}.json", out / f"metrics_{split}.md"]
+
+
+def refuse_existing_results(out_dir, splits) -> None:
+    """Raise ``FileExistsError`` when ``out_dir`` already holds results for one of ``splits`` (call it before
+    loading a model, so a collision costs nothing)."""
+    for split in splits:
+        for path in result_paths(out_dir, split):
+            if path.exists():
+                raise FileExistsError(
+                    f"{path} already holds results of an earlier evaluation: choose another output folder, or "
+                    "pass overwrite (--overwrite) to replace them."
+                )
+
+
+class ResultWriter:
+    """Where an evaluation's files go: ``episodes_<split>.jsonl`` (appended as episodes finish, so a crash keeps
+    what was done), then ``summary_<split>.json`` and ``metrics_<split>.md``.
+
+    Refuses, before any episode runs, to replace results already in ``out_dir`` unless ``overwrite``: two
+    evaluations into one folder (an oracle check, then a model) would otherwise silently replace each other.
+    """
+
+    def __init__(self, out_dir, split: str, overwrite: bool = False):
+        self.out = Path(out_dir)
+        self.paths = result_paths(out_dir, split)
+        if not overwrite:
+            refuse_existing_results(out_dir, [split])
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.paths[0].write_text("")
+        for path in self.paths[1:]:
+            path.unlink(missing_ok=True)
+
+    def append(self, results: Sequence[EpisodeResult]) -> None:
+        with open(self.paths[0], "a", encoding="utf-8") as f:
+            for result in results:
                 f.write(json.dumps(result.record()) + "\n")
-        (out / f"summary_{self.split}.json").write_text(json.dumps(self.summary, indent=2))
-        (out / f"metrics_{self.split}.md").write_text(self.table() + "\n")
-        return out
+
+    def finish(self, evaluation: Evaluation) -> Path:
+        self.paths[1].write_text(json.dumps(evaluation.summary, indent=2))
+        self.paths[2].write_text(evaluation.table() + "\n")
+        return self.out
+
+
+def _not_text(completion) -> TypeError:
+    return TypeError(f"the policy returned a {type(completion).__name__}, not a completion string")
 
 
 def _ask(policy: Policy, queries: list[Query]) -> list[str | BaseException]:
@@ -233,7 +280,7 @@ def _ask(policy: Policy, queries: list[Query]) -> list[str | BaseException]:
         completions = list(policy(queries))
         if len(completions) != len(queries):
             raise ValueError(f"the policy returned {len(completions)} completions for {len(queries)} queries")
-        return completions
+        return [c if isinstance(c, str) else _not_text(c) for c in completions]
     except Exception as batch_error:  # noqa: BLE001 - a policy error fails episodes, it never stops the evaluation
         if len(queries) == 1:
             return [batch_error]
@@ -241,7 +288,10 @@ def _ask(policy: Policy, queries: list[Query]) -> list[str | BaseException]:
         for query in queries:
             try:
                 single = list(policy([query]))
-                out.append(single[0] if len(single) == 1 else ValueError(f"{len(single)} completions for 1 query"))
+                if len(single) != 1:
+                    out.append(ValueError(f"the policy returned {len(single)} completions for 1 query"))
+                else:
+                    out.append(single[0] if isinstance(single[0], str) else _not_text(single[0]))
             except Exception as error:  # noqa: BLE001
                 out.append(error)
         return out
@@ -260,11 +310,21 @@ def evaluate(
     batch_size: int = 8,
     limit: int | None = None,
     out_dir=None,
+    overwrite: bool = False,
 ) -> Evaluation:
-    """Run the closed loop over a split and return (and, with ``out_dir``, write) the results."""
+    """Run the closed loop over a split and return (and, with ``out_dir``, write) the results.
+
+    With ``out_dir``, each batch's per-episode records are appended as it finishes; results already in
+    ``out_dir`` are refused before the first episode unless ``overwrite``.
+    """
+    for name, value, low in (("queries", queries, 1), ("actions_per_query", actions_per_query, 1),
+                             ("batch_size", batch_size, 1), ("limit", limit, 1)):
+        if value is not None and (not isinstance(value, int) or value < low):
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
     episodes = data.episodes(split, tier=tier).episodes[:limit]
     if not episodes:
         raise ValueError(f"No episodes to evaluate in split {split!r} under {data.root}.")
+    writer = ResultWriter(out_dir, split, overwrite=overwrite) if out_dir is not None else None
     results: list[EpisodeResult] = []
     bar = tqdm(total=len(episodes), desc=f"Evaluating {getattr(policy, 'name', 'policy')} on {split}", unit="episode")
     for start in range(0, len(episodes), batch_size):
@@ -308,9 +368,11 @@ def evaluate(
             state.metrics = measured
             state.actions = len(env.actions)
             results.append(state)
+        if writer is not None:
+            writer.append(states)
         bar.update(len(batch))
     bar.close()
     evaluation = Evaluation(split, getattr(policy, "name", type(policy).__name__), results)
-    if out_dir is not None:
-        evaluation.write(out_dir)
+    if writer is not None:
+        writer.finish(evaluation)
     return evaluation

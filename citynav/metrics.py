@@ -30,6 +30,11 @@ def episode_metrics(trajectory: Sequence[Pose], target_m: tuple[float, float, fl
     """NE, SR, OSR and SPL of one flown trajectory (its first pose is the start)."""
     if not trajectory:
         raise ValueError("A trajectory needs at least its start pose.")
+    for index, pose in enumerate(trajectory):
+        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
+            raise ValueError(f"Trajectory pose {index} ({pose.x_m}, {pose.y_m}) is not finite: no metric is defined.")
+    if not (math.isfinite(target_m[0]) and math.isfinite(target_m[1])):
+        raise ValueError(f"Target {tuple(target_m)} is not finite: no metric is defined.")
     tx, ty = target_m[0], target_m[1]
     distances = [math.hypot(p.x_m - tx, p.y_m - ty) for p in trajectory]
     path = sum(math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) for a, b in zip(trajectory, trajectory[1:]))

@@ -116,7 +116,8 @@ def training_inputs(script_args: CityNavTrainingArguments, model_args, output_di
 
 
 def evaluate_splits(model, processor, root: Path, splits, out_dir, *, limit=None, queries=2, max_actions=75,
-                    max_new_tokens=256, batch_size=8, max_pixels=1024 * 1024, metres_per_pixel=None):
+                    max_new_tokens=512, batch_size=8, max_pixels=1024 * 1024, metres_per_pixel=None,
+                    overwrite=False):
     """Closed-loop evaluation of a model on each split (skipping splits the data root does not have)."""
     from .evaluate import HFPolicy, evaluate
 
@@ -129,5 +130,5 @@ def evaluate_splits(model, processor, root: Path, splits, out_dir, *, limit=None
             continue
         evaluations.append(evaluate(data, split, policy, queries=queries, actions_per_query=max_actions, limit=limit,
                                     batch_size=batch_size, max_pixels=max_pixels, metres_per_pixel=metres_per_pixel,
-                                    out_dir=out_dir))
+                                    out_dir=out_dir, overwrite=overwrite))
     return evaluations

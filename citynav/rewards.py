@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 from .geometry import box_iou, pixel_distance_m
-from .parsing import parse_completion
+from .parsing import parse_completions
 
 SUCCESS_RADIUS_M = 20.0
 DECAY_M = 10.0
@@ -39,8 +39,8 @@ def goal_accuracy_reward(completions, target_px, metres_per_pixel, log_metric=No
     radius (the training-time counterpart of SR).
     """
     rewards, successes = [], 0
-    for completion, target, mpp in zip(completions, target_px, metres_per_pixel):
-        location = parse_completion(completion).target_location
+    for parsed, target, mpp in zip(parse_completions(completions), target_px, metres_per_pixel):
+        location = parsed.target_location
         if location is None:
             rewards.append(0.0)
             continue
@@ -55,8 +55,8 @@ def goal_accuracy_reward(completions, target_px, metres_per_pixel, log_metric=No
 def landmark_iou_reward(completions, landmark_boxes_px, **kwargs) -> list[float]:
     """Max IoU of each completion's ``landmark_bbox`` over the row's landmark boxes (0 without either)."""
     rewards = []
-    for completion, boxes in zip(completions, landmark_boxes_px):
-        box = parse_completion(completion).landmark_bbox
+    for parsed, boxes in zip(parse_completions(completions), landmark_boxes_px):
+        box = parsed.landmark_bbox
         rewards.append(max((box_iou(box, truth) for truth in boxes or ()), default=0.0) if box is not None else 0.0)
     return rewards
 
@@ -64,8 +64,7 @@ def landmark_iou_reward(completions, landmark_boxes_px, **kwargs) -> list[float]
 def format_reward(completions, **kwargs) -> list[float]:
     """0.5 for both blocks, +0.25 for the box inside ``<think>``, +0.25 for the location inside ``<answer>``."""
     rewards = []
-    for completion in completions:
-        parsed = parse_completion(completion)
+    for parsed in parse_completions(completions):
         score = 0.5 if parsed.has_both_blocks else 0.0
         score += 0.25 if parsed.bbox_in_think else 0.0
         score += 0.25 if parsed.location_in_answer else 0.0

@@ -15,7 +15,7 @@ from pathlib import Path
 from trl import ModelConfig, TrlParser
 
 from citynav.data import CityNav
-from citynav.evaluate import BASELINES, evaluate
+from citynav.evaluate import BASELINES, evaluate, refuse_existing_results
 from citynav.pipeline import CityNavDataArguments, data_root, evaluate_splits, load_vision_model
 from citynav.report import PIPELINE_ONLY_NOTE, write_report
 
@@ -25,12 +25,13 @@ class EvalCityNavArguments(CityNavDataArguments):
     """Script arguments of the evaluation recipe (plus ``CityNavDataArguments``)."""
 
     output_dir: str = field(default="outputs/eval-citynav", metadata={"help": "Where results and the report go."})
+    overwrite: bool = field(default=False, metadata={"help": "Replace results already in output_dir."})
     policy: str | None = field(default=None, metadata={"help": "A baseline instead of a model.", "choices": sorted(BASELINES)})
     splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"], metadata={"help": "Splits to evaluate."})
     limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
     queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
-    max_new_tokens: int = field(default=256, metadata={"help": "Completion budget of each query."})
+    max_new_tokens: int = field(default=512, metadata={"help": "Completion budget of each query (training: 512)."})
     batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
     tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
 
@@ -38,12 +39,15 @@ class EvalCityNavArguments(CityNavDataArguments):
 def main(args, model_args):
     root = data_root(args, args.output_dir)
     out = Path(args.output_dir)
+    if not args.overwrite:  # before a model is loaded: a collision costs nothing
+        refuse_existing_results(out, args.splits)
     note = None
     if args.policy is not None:
         data = CityNav(root)
         policy = BASELINES[args.policy]()
         evaluations = [evaluate(data, split, policy, queries=args.queries, actions_per_query=args.max_actions, limit=args.limit,
-                                max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel, out_dir=out)
+                                max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel, out_dir=out,
+                                overwrite=args.overwrite)
                        for split in args.splits if data.episode_path(split).is_file()]
         title = f"baseline: {args.policy}"
     else:
@@ -51,7 +55,8 @@ def main(args, model_args):
         note = PIPELINE_ONLY_NOTE if tiny else None
         evaluations = evaluate_splits(model, processor, root, args.splits, out, limit=args.limit, queries=args.queries,
                                       max_actions=args.max_actions, max_new_tokens=args.max_new_tokens,
-                                      batch_size=args.batch_size, max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel)
+                                      batch_size=args.batch_size, max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel,
+                                      overwrite=args.overwrite)
         title = model_args.model_name_or_path or "tiny default model"
     report = write_report(out / "report", [], evaluations, title=title, note=note)
     print((report / "metrics.md").read_text())

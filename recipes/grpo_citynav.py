@@ -48,7 +48,7 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     rescore_every_steps: int | None = field(default=None, metadata={"help": "Re-score SA-DE every N steps with the policy."})
     eval_queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     eval_max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
-    eval_max_new_tokens: int = field(default=256, metadata={"help": "Completion budget of each query."})
+    eval_max_new_tokens: int = field(default=512, metadata={"help": "Completion budget of each query (training: 512)."})
     eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
 
 
@@ -95,6 +95,7 @@ def main(script_args, training_args, model_args):
                 max_actions=script_args.eval_max_actions, max_new_tokens=script_args.eval_max_new_tokens,
                 batch_size=script_args.eval_batch_size, max_pixels=script_args.max_pixels,
                 metres_per_pixel=script_args.metres_per_pixel,
+                overwrite=True,  # the run's own folder: a rerun replaces its model, and its evaluation with it
             )
     if trainer.accelerator.is_main_process:
         scaled = None

@@ -1,3 +1,4 @@
+import pytest
 import json
 
 from citynav.data import CityNav
@@ -41,3 +42,43 @@ def test_a_raising_or_babbling_policy_is_counted_not_dropped(city_root):
     babble = evaluate(data, "test_unseen", lambda queries: ["I am not sure."] * len(queries), max_pixels=300 * 300)
     assert all(r.failure == "parse: target_location: not found" for r in babble.results)
     assert babble.summary["overall"]["SR"] == 0.0
+
+
+def test_non_string_completions_are_failed_queries_and_results_are_written(city_root, tmp_path):
+    data = CityNav(city_root)
+    oracle = OraclePolicy()
+
+    def odd(queries):
+        return [b"bytes" if q.episode.object_id % 3 == 0 else (object() if q.episode.object_id % 3 == 1 else text)
+                for q, text in zip(queries, oracle(queries))]
+
+    evaluation = evaluate(data, "val_seen", odd, max_pixels=300 * 300, out_dir=tmp_path)
+    by_kind = {r.episode.object_id % 3: r for r in evaluation.results}
+    assert by_kind[0].failure == "policy error: TypeError: the policy returned a bytes, not a completion string"
+    assert by_kind[1].failure == "policy error: TypeError: the policy returned a object, not a completion string"
+    assert by_kind[2].failure is None and by_kind[2].metrics.success
+    lines = (tmp_path / "episodes_val_seen.jsonl").read_text().splitlines()
+    assert len(lines) == len(evaluation.results)
+
+
+def test_episodes_are_written_as_they_finish_so_a_crash_keeps_them(city_root, tmp_path):
+    data = CityNav(city_root)
+    oracle, seen = OraclePolicy(), []
+
+    def dies_late(queries):
+        seen.extend(q.episode.key for q in queries)
+        if len(set(seen)) > 2:
+            raise KeyboardInterrupt  # not a policy error: stops the evaluation, as a crash would
+        return oracle(queries)
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(data, "val_seen", dies_late, max_pixels=300 * 300, batch_size=1, out_dir=tmp_path)
+    kept = [json.loads(line) for line in (tmp_path / "episodes_val_seen.jsonl").read_text().splitlines()]
+    assert len(kept) == 2 and all(r["success"] for r in kept)
+    assert not (tmp_path / "summary_val_seen.json").exists()
+
+
+@pytest.mark.parametrize("setting", [{"limit": -1}, {"batch_size": 0}, {"queries": 0}, {"actions_per_query": -3}])
+def test_sizes_below_one_are_refused(city_root, setting):
+    with pytest.raises(ValueError, match=f"{next(iter(setting))} must be an integer >= 1"):
+        evaluate(CityNav(city_root), "val_seen", OraclePolicy(), **setting)

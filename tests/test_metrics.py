@@ -32,3 +32,11 @@ def test_aggregates_overall_and_per_tier_and_the_table():
     assert summary["tiers"]["hard"]["SR"] == 0.0 and summary["tiers"]["easy"]["NE"] == 5.0
     table = metrics_table({"oracle": {"val_seen": aggregate([a]), "test_unseen": aggregate([b])}})
     assert table.splitlines()[2] == "| oracle | 5.00 | 100.00 | 100.00 | 100.00 | 100.00 | 0.00 | 0.00 | 0.00 |"
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_trajectories_are_rejected_with_a_reason(bad):
+    with pytest.raises(ValueError, match="Trajectory pose 1 .* is not finite"):
+        episode_metrics(path((0, 0), (bad, 0), (95, 0)), (100.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="Target .* is not finite"):
+        episode_metrics(path((0, 0)), (bad, 0.0, 0.0))

@@ -51,3 +51,40 @@ def test_never_raises_and_says_what_is_missing(completion, problem):
     parsed = parse_completion(completion)
     assert parsed.target_location is None
     assert any(problem in p for p in parsed.problems), parsed.problems
+
+
+@pytest.mark.parametrize(
+    "completion",
+    [
+        '<answer>I do not know</answer><answer>{"target_location": [1, 2]}</answer>',
+        '<answer>nothing</answer> {"target_location": [1, 2]}',
+        '{"target_location": [1, 2]} <answer>nothing</answer>',
+    ],
+    ids=["second-answer", "after-the-answer", "before-the-answer"],
+)
+def test_a_failed_first_answer_is_not_rescued(completion):
+    parsed = parse_completion(completion)
+    assert parsed.target_location is None and not parsed.location_in_answer
+    assert "target_location: not found in the first <answer> block" in parsed.problems
+
+
+def test_a_box_outside_an_existing_think_block_does_not_count():
+    parsed = parse_completion('<think>no box</think>{"landmark_bbox": [1, 2, 3, 4]}<answer>x</answer>')
+    assert parsed.landmark_bbox is None
+
+
+@pytest.mark.parametrize(
+    "completion",
+    [
+        '<answer>{"target_location": [' + "7" * 1_000_000 + "</answer>",
+        "<think>" * 150_000,
+        '"target_location": [' * 50_000,
+        '<think>{"landmark_bbox": [1, 2, 3, ' + "9" * 1_000_000,
+        '<answer>{"target_location": [' + " " * 1_000_000 + "1",
+    ],
+    ids=["digit-run", "unclosed-think", "repeated-keys", "box-digit-run", "space-run"],
+)
+def test_megabyte_completions_of_the_worst_shapes_parse(completion):
+    # would take minutes with a backtracking pattern (benchmarks/parsing.py times it); here it must just finish
+    parsed = parse_completion(completion)
+    assert parsed.target_location is None

@@ -3,8 +3,12 @@ curriculum flags)."""
 
 from __future__ import annotations
 
-import argparse
 import sys
+
+from .cli_args import CommandParser, add_command, positive_float, positive_int
+from .difficulty.attention import LAYER_FUSIONS
+from .scales import DIFFICULTY_SCALES
+from .schedules import SCHEDULES
 
 
 def _score(args) -> None:
@@ -46,39 +50,44 @@ def _plot(args) -> None:
     print(f"Wrote {a} and {b}")
 
 
-def parser() -> argparse.ArgumentParser:
-    root = argparse.ArgumentParser(prog="trl-curriculum", description=__doc__)
-    commands = root.add_subparsers(dest="command", required=True)
+def parser() -> CommandParser:
+    root = CommandParser(prog="trl-curriculum", description=__doc__)
+    commands = root.add_subparsers(dest="command", required=True, parser_class=CommandParser)
 
-    score = commands.add_parser("score", help="SA-DE: add a difficulty column from a VLM's text-to-image attention")
+    score = add_command(commands, "score", _score,
+                        help="SA-DE: add a difficulty column from a VLM's text-to-image attention")
     score.add_argument("--model", required=True, help="vision-language model path or hub id")
     score.add_argument("--dataset", required=True, help="dataset directory (save_to_disk)")
     score.add_argument("--out", required=True, help="output directory: dataset/, difficulty_progress.jsonl (resumable)")
-    score.add_argument("--mask-column", default="target_polygon_px", help="target region: polygon [[x, y], ...] px or mask")
-    score.add_argument("--target-column", default="target_phrase", help="target phrase to find in the prompt ('' = whole instruction)")
-    score.add_argument("--image-column", default="image")
-    score.add_argument("--prompt-column", default="prompt")
-    score.add_argument("--difficulty-column", default="difficulty")
+    score.add_argument("--mask_column", default="target_polygon_px",
+                       help="target region: polygon [[x, y], ...] px or mask (default: %(default)s)")
+    score.add_argument("--target_column", default="target_phrase",
+                       help="target phrase to find in the prompt ('' = whole instruction; default: %(default)s)")
+    score.add_argument("--image_column", default="image", help="column holding each row's image (default: image)")
+    score.add_argument("--prompt_column", default="prompt", help="column holding each row's prompt (default: prompt)")
+    score.add_argument("--difficulty_column", default="difficulty",
+                       help="column to write (replaced if present; default: difficulty)")
     score.add_argument("--overlays", default=None, help="directory for heatmap overlay PNGs")
-    score.add_argument("--batch-size", type=int, default=4)
-    score.add_argument("--layer-fusion", default="linear", choices=("linear", "uniform", "last_k", "single"))
-    score.add_argument("--last-k", type=int, default=4)
-    score.add_argument("--layer", type=int, default=-1)
-    score.set_defaults(run=_score)
+    score.add_argument("--batch_size", type=positive_int, default=4, help="rows per forward pass (default: 4)")
+    score.add_argument("--layer_fusion", default="linear", choices=LAYER_FUSIONS,
+                       help="how decoder layers are combined: linear 1..L (the paper), uniform, last_k, single")
+    score.add_argument("--last_k", type=positive_int, default=4, help="layers fused by --layer_fusion last_k")
+    score.add_argument("--layer", type=int, default=-1, help="the layer of --layer_fusion single (negative: from the end)")
 
-    plot = commands.add_parser("plot", help="difficulty distribution and sampling drift PNGs")
-    plot.add_argument("--dataset", required=True)
-    plot.add_argument("--out", required=True)
-    plot.add_argument("--difficulty-column", default="difficulty")
-    plot.add_argument("--scale", default="rank", choices=("raw", "rank", "minmax"))
-    plot.add_argument("--steps", type=int, default=2000)
-    plot.add_argument("--mu0", type=float, default=0.0)
-    plot.add_argument("--sigma", type=float, default=0.3)
-    plot.add_argument("--schedule", default="linear", choices=("linear", "cosine", "power"))
-    plot.add_argument("--power", type=float, default=0.5)
-    plot.set_defaults(run=_plot)
+    plot = add_command(commands, "plot", _plot, help="difficulty distribution and sampling drift PNGs")
+    plot.add_argument("--dataset", required=True, help="dataset directory (save_to_disk) with a difficulty column")
+    plot.add_argument("--out", required=True, help="output directory for the PNGs")
+    plot.add_argument("--difficulty_column", default="difficulty", help="column to plot (default: difficulty)")
+    plot.add_argument("--scale", default="rank", choices=DIFFICULTY_SCALES,
+                      help="how difficulties are put on [0, 1], as curriculum_difficulty_scale (default: rank)")
+    plot.add_argument("--steps", type=positive_int, default=2000, help="optimizer steps of the run drawn (default: 2000)")
+    plot.add_argument("--mu0", type=float, default=0.0, help="Gaussian mean at the first step (default: 0)")
+    plot.add_argument("--sigma", type=positive_float, default=0.3, help="Gaussian standard deviation (default: 0.3)")
+    plot.add_argument("--schedule", default="linear", choices=SCHEDULES, help="how mu moves (default: linear)")
+    plot.add_argument("--power", type=positive_float, default=0.5, help="exponent of the power schedule (default: 0.5)")
 
-    commands.add_parser("grpo", help="TRL's `trl grpo` script with the curriculum flags (trl-curriculum grpo --help)", add_help=False)
+    commands.add_parser("grpo", add_help=False,
+                        help="TRL's `trl grpo` script with the curriculum flags (trl-curriculum grpo --help)")
     return root
 
 
@@ -92,7 +101,7 @@ def main(argv=None) -> None:
         except (FileNotFoundError, ValueError) as error:
             print(f"trl-curriculum grpo: {error}", file=sys.stderr)
             raise SystemExit(2) from None
-    args = parser().parse_args(argv)
+    args = parser().parse_command(argv)
     try:
         args.run(args)
     except (FileNotFoundError, ValueError) as error:

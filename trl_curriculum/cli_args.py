@@ -1,0 +1,63 @@
+"""Command-line conventions shared by ``trl-curriculum`` and ``citynav``: TRL's flag spelling, help on every
+option, checked sizes, and errors that show the sub-command's own usage.
+
+TRL's scripts take ``--snake_case`` flags (its dataclass fields); shells and older habits write
+``--kebab-case``. ``CommandParser`` registers both spellings of every long option, so ``--difficulty_column``
+and ``--difficulty-column`` are the same flag in every command of this project.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def spellings(flag: str) -> list[str]:
+    """``--max_pixels`` -> ``["--max_pixels", "--max-pixels"]`` (snake first: TRL's spelling)."""
+    body = flag[2:]
+    return list(dict.fromkeys(["--" + body.replace("-", "_"), "--" + body.replace("_", "-")]))
+
+
+class CommandParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose long options accept both spellings and must say what they are for."""
+
+    def add_argument(self, *names, **kwargs):
+        if not kwargs.get("help") and names and names[0] not in ("-h", "--help"):
+            raise TypeError(f"Option {names[0]} of {self.prog!r} has no help text.")
+        expanded = [spelling for name in names for spelling in (spellings(name) if name.startswith("--") else [name])]
+        return super().add_argument(*dict.fromkeys(expanded), **kwargs)
+
+    def parse_command(self, argv):
+        """Parse ``argv``; an unknown option is reported with the usage of the sub-command it was given to."""
+        args, extra = self.parse_known_args(argv)
+        if extra:
+            getattr(args, "command_parser", self).error(f"unrecognized arguments: {' '.join(extra)}")
+        return args
+
+
+def add_command(commands, name: str, run, **kwargs) -> CommandParser:
+    """A sub-command that runs ``run(args)`` and reports its own usage on errors."""
+    sub = commands.add_parser(name, **kwargs)
+    sub.set_defaults(run=run, command_parser=sub)
+    return sub
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
