@@ -70,7 +70,7 @@ def main(script_args, training_args, model_args):
         train_dataset=dataset,
         processing_class=tokenizer,
     )
-    trainer.train()
+    trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
     trainer.save_model(training_args.output_dir)
     rewards = [h["reward"] for h in trainer.state.log_history if "reward" in h]
     mus = [h["curriculum/mu"] for h in trainer.state.log_history if "curriculum/mu" in h]

@@ -107,11 +107,11 @@ def test_two_processes_keep_identical_mu_and_ema(tmp_path):
     [
         ({"curriculum_target_reward": 1.5}, r"lies outside the reward's range curriculum_reward_range=\[0.0, 1.0\]"),
         ({"curriculum_target_reward": 4.0, "curriculum_reward_range": [0.0, 3.0]}, "lies outside the reward's range"),
-        ({"curriculum_eta": 0.0}, "curriculum_eta must be > 0"),
-        ({"curriculum_eta": -0.1}, "curriculum_eta must be > 0"),
+        ({"curriculum_eta": 0.0}, "curriculum_eta must be a finite number > 0"),
+        ({"curriculum_eta": -0.1}, "curriculum_eta must be a finite number > 0"),
         ({"curriculum_reward_range": [1.0, 1.0]}, "low < high"),
-        ({"curriculum_online_weight": 1.5}, r"curriculum_online_weight must lie in \[0, 1\]"),
-        ({"curriculum_reward_ema": 0.0}, r"curriculum_reward_ema must lie in \(0, 1\]"),
+        ({"curriculum_online_weight": 1.5}, r"curriculum_online_weight must be a finite number in \[0, 1\]"),
+        ({"curriculum_reward_ema": 0.0}, r"curriculum_reward_ema must be a finite number in \(0, 1\]"),
     ],
 )
 def test_bad_adaptive_settings_are_named(tmp_path, overrides, message):

@@ -101,3 +101,62 @@ def test_layer_fusion_weights():
     np.testing.assert_allclose(layer_weights(4, "single", layer=-1), [0, 0, 0, 1])
     with pytest.raises(ValueError, match="Unknown layer fusion 'max'"):
         layer_weights(4, "max")
+
+
+def test_whitespace_target_falls_back_and_words_match_whole():
+    from trl_curriculum.difficulty.scorer import _span
+
+    text = "<img> The scarlet building next to the car."
+    assert _span(text, 5, "car", None, []) == ((text.rindex("car"), text.rindex("car") + 3), "phrase")
+    assert _span(text, 5, "   ", "the scarlet building", []) == ((6, 26), "description")
+    assert _span(text, 5, "", None, ["The scarlet ", "building next to the car."]) == ((6, len(text)), "instruction")
+
+
+def test_several_user_text_blocks_select_the_same_tokens_as_one(vlm):
+    model, processor = vlm
+    estimator = DifficultyEstimator(model, processor)
+    one = [{"role": "user", "content": "Find the red building."}]
+    split = [{"role": "user", "content": [{"type": "text", "text": "Find the "}, {"type": "text", "text": "red building."}]}]
+    whole, parts = estimator.heatmaps([one, split], images(), ["   ", None])
+    assert whole.target_source == parts.target_source == "instruction"
+    assert whole.target_tokens == parts.target_tokens
+
+
+def test_grid_follows_the_configs_spatial_merge_size():
+    from types import SimpleNamespace
+
+    from trl_curriculum.difficulty.attention import QwenVLAdapter
+
+    model = SimpleNamespace(config=SimpleNamespace(vision_config=SimpleNamespace(spatial_merge_size=4)))
+    assert QwenVLAdapter().image_grids({"image_grid_thw": torch.tensor([[1, 8, 12]])}, model) == [(2, 3)]
+
+
+def recording_eager(module, query, key, value, attention_mask, scaling=None, **kwargs):
+    recording_eager.calls += 1
+    from transformers.models.qwen2_5_vl.modeling_qwen2_5_vl import eager_attention_forward
+
+    return eager_attention_forward(module, query, key, value, attention_mask, scaling=scaling, **kwargs)
+
+
+def test_each_model_family_keeps_its_own_eager_function(vlm):
+    from trl_curriculum.difficulty.attention import QwenVLAdapter
+
+    class OtherFamily(QwenVLAdapter):
+        def eager_attention(self, model):
+            return recording_eager
+
+    model, processor = vlm
+    estimator = DifficultyEstimator(model, processor)
+    inputs, probe, *_ = estimator._inputs([as_messages(PROMPTS[1])], images(((56, 56),)), ["red building"])
+    recording_eager.calls = 0
+    model.config.text_config._attn_implementation = "eager"
+    try:
+        with torch.no_grad():
+            with capture_attention(model, probe):  # the real family registers its wrapper first
+                model.model(**inputs)
+            assert recording_eager.calls == 0
+            with capture_attention(model, probe, OtherFamily()):
+                model.model(**inputs)
+    finally:
+        model.config.text_config._attn_implementation = "sdpa"
+    assert recording_eager.calls == model.config.text_config.num_hidden_layers

@@ -38,6 +38,16 @@ def test_text_curriculum_recipe_runs_two_steps(tmp_path):
     assert (tmp_path / "model.safetensors").exists()
 
 
+def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
+    base = [sys.executable, str(RECIPES / "grpo_text_curriculum.py"), "--logging_steps", "1", "--num_rows", "64",
+            "--output_dir", str(tmp_path), "--save_strategy", "steps", "--save_steps", "2"]
+    run(base + ["--max_steps", "2"])
+    out = run(base + ["--max_steps", "3", "--resume_from_checkpoint", str(tmp_path / "checkpoint-2")])
+    assert "Trained 3 steps" in out
+    state = json.loads((tmp_path / "checkpoint-3" / "trainer_state.json").read_text())
+    assert [h["step"] for h in state["log_history"] if "loss" in h] == [1, 2, 3]
+
+
 def test_grpo_citynav_embedded_default_end_to_end(tmp_path):
     out = run([sys.executable, str(RECIPES / "grpo_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "3",
                "--eval_limit", "3"])

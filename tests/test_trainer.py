@@ -187,10 +187,34 @@ def test_iterable_dataset_is_refused(tmp_path):
         grpo_trainer(tmp_path, dataset=stream, curriculum="gaussian")
 
 
+FLOAT_SETTINGS = ["curriculum_mu0", "curriculum_sigma", "curriculum_power", "curriculum_target_reward",
+                  "curriculum_eta", "curriculum_alpha", "curriculum_reward_ema", "curriculum_online_weight"]
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")], ids=["nan", "inf", "-inf"])
+@pytest.mark.parametrize("name", FLOAT_SETTINGS)
+def test_every_float_setting_refuses_nan_and_inf(tmp_path, name, value):
+    with pytest.raises(ValueError, match=f"{name}"):
+        grpo_config(tmp_path, curriculum="adaptive", **{name: value})
+
+
+@pytest.mark.parametrize("reward_range", [[0.0, float("inf")], [float("nan"), 1.0], [1.0, 0.0]])
+def test_reward_range_must_be_finite_and_ordered(tmp_path, reward_range):
+    with pytest.raises(ValueError, match="curriculum_reward_range must be"):
+        grpo_config(tmp_path, curriculum="adaptive", curriculum_reward_range=reward_range)
+
+
 @pytest.mark.parametrize("sigma", [0.0, -0.3])
 def test_sigma_must_be_positive(tmp_path, sigma):
-    with pytest.raises(ValueError, match="curriculum_sigma must be > 0"):
+    with pytest.raises(ValueError, match="curriculum_sigma must be a finite number > 0"):
         grpo_config(tmp_path, curriculum="gaussian", curriculum_sigma=sigma)
+
+
+def test_resume_refuses_a_curriculum_checkpoint_with_curriculum_none(tmp_path):
+    grpo_trainer(tmp_path / "a", curriculum="gaussian", max_steps=2, save_strategy="steps", save_steps=2).train()
+    trainer = grpo_trainer(tmp_path / "b", curriculum="none", max_steps=4)
+    with pytest.raises(ValueError, match="curriculum='gaussian' run, but this run has curriculum='none'"):
+        trainer.train(resume_from_checkpoint=str(tmp_path / "a" / "checkpoint-2"))
 
 
 def test_unknown_curriculum_is_named(tmp_path):

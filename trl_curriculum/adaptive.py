@@ -37,10 +37,10 @@ class AdaptiveMu:
     """
 
     def __init__(self, mu0: float = 0.0, eta: float = 0.05, alpha: float = 2.0, target: float = 0.5):
-        if not eta > 0:
-            raise ValueError(f"curriculum_eta must be > 0, got {eta}.")
-        if not alpha > 0:
-            raise ValueError(f"curriculum_alpha must be > 0, got {alpha}.")
+        if not 0 < eta < math.inf:
+            raise ValueError(f"curriculum_eta must be a finite number > 0, got {eta}.")
+        if not 0 < alpha < math.inf:
+            raise ValueError(f"curriculum_alpha must be a finite number > 0, got {alpha}.")
         if not 0.0 < target < 1.0:
             raise ValueError(f"curriculum_target_reward must lie strictly inside (0, 1) of the normalised reward, got {target}.")
         self.mu0, self.eta, self.alpha, self.target = float(mu0), float(eta), float(alpha), float(target)
@@ -55,6 +55,8 @@ class AdaptiveMu:
         if not math.isfinite(mean_reward):
             return self.mu
         mu = float(np.clip(self.mu + self.eta * math.tanh(self.alpha * (mean_reward - self.target)), 0.0, 1.0))
+        if not math.isfinite(mu):  # unreachable with finite settings; never let a NaN mean reach a draw
+            return self.mu
         self.history.append((int(step), mu))
         return mu
 

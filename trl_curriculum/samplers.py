@@ -375,8 +375,8 @@ class GaussianCurriculumSampler(CurriculumSampler):
     strategy = "gaussian"
 
     def __init__(self, layout, difficulty=None, *, mu0=0.0, sigma=0.3, schedule="linear", power=0.5, **kwargs):
-        if not sigma > 0:
-            raise ValueError(f"curriculum_sigma must be > 0, got {sigma}.")
+        if not 0 < sigma < math.inf:
+            raise ValueError(f"curriculum_sigma must be a finite number > 0, got {sigma}.")
         self.mu0, self.sigma, self.schedule, self.power = float(mu0), float(sigma), schedule, float(power)
         mu_at_step(0, 2, self.mu0, schedule, self.power)  # rejects an unknown schedule now, not mid-run
         super().__init__(layout, difficulty, **kwargs)
@@ -387,6 +387,8 @@ class GaussianCurriculumSampler(CurriculumSampler):
 
     def draw(self, global_chunk, step, total_steps, rng):
         mu = self.mu(step, total_steps)
+        if not math.isfinite(mu):
+            raise RuntimeError(f"The {self.strategy} curriculum's mean is {mu} at step {step}: refusing to draw from it.")
         sorted_difficulty = self.index_at(step, SortedDifficulty)
         return sorted_difficulty.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
 

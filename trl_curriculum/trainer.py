@@ -41,6 +41,12 @@ CURRICULUM_STATE_NAME = "curriculum_state.json"
 CURRICULUM_ARRAYS_NAME = "curriculum_state.npz"
 
 
+def _check_float(name: str, value, requirement: str, ok) -> None:
+    """Refuse a setting that is not a finite number meeting ``requirement``, naming both."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+        raise ValueError(f"{name} must be a finite number {requirement}, got {value!r}.")
+
+
 @dataclass
 class CurriculumArguments:
     """Curriculum settings shared by every curriculum trainer config.
@@ -154,28 +160,29 @@ class CurriculumArguments:
                 f"curriculum_difficulty_scale must be one of {DIFFICULTY_SCALES}, "
                 f"got {self.curriculum_difficulty_scale!r}."
             )
-        if not self.curriculum_sigma > 0:
-            raise ValueError(f"curriculum_sigma must be > 0, got {self.curriculum_sigma}.")
-        if not 0.0 <= self.curriculum_mu0 <= 1.0:
-            raise ValueError(f"curriculum_mu0 must lie in [0, 1], got {self.curriculum_mu0}.")
-        if not self.curriculum_power > 0:
-            raise ValueError(f"curriculum_power must be > 0, got {self.curriculum_power}.")
-        if len(self.curriculum_reward_range) != 2 or not self.curriculum_reward_range[0] < self.curriculum_reward_range[1]:
-            raise ValueError(f"curriculum_reward_range must be [low, high] with low < high, got {self.curriculum_reward_range}.")
-        low, high = self.curriculum_reward_range
-        if self.curriculum_target_reward is not None and not low < self.curriculum_target_reward < high:
+        # Every float setting is checked for NaN and inf as well as for its range: a NaN or an infinite
+        # setting would otherwise surface many steps later as an empty draw or a NaN mean.
+        _check_float("curriculum_sigma", self.curriculum_sigma, "> 0", lambda v: v > 0)
+        _check_float("curriculum_mu0", self.curriculum_mu0, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
+        _check_float("curriculum_power", self.curriculum_power, "> 0", lambda v: v > 0)
+        reward_range = list(self.curriculum_reward_range)
+        if len(reward_range) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in reward_range) \
+                or not reward_range[0] < reward_range[1]:
             raise ValueError(
-                f"curriculum_target_reward={self.curriculum_target_reward} lies outside the reward's range "
-                f"curriculum_reward_range=[{low}, {high}]: the adaptive mean could only ever move one way."
+                f"curriculum_reward_range must be [low, high] of finite numbers with low < high, got {reward_range}."
             )
-        if not self.curriculum_eta > 0:
-            raise ValueError(f"curriculum_eta must be > 0, got {self.curriculum_eta}.")
-        if not self.curriculum_alpha > 0:
-            raise ValueError(f"curriculum_alpha must be > 0, got {self.curriculum_alpha}.")
-        if not 0.0 < self.curriculum_reward_ema <= 1.0:
-            raise ValueError(f"curriculum_reward_ema must lie in (0, 1], got {self.curriculum_reward_ema}.")
-        if not 0.0 <= self.curriculum_online_weight <= 1.0:
-            raise ValueError(f"curriculum_online_weight must lie in [0, 1], got {self.curriculum_online_weight}.")
+        low, high = reward_range
+        if self.curriculum_target_reward is not None:
+            _check_float("curriculum_target_reward", self.curriculum_target_reward, "finite", lambda v: True)
+            if not low < self.curriculum_target_reward < high:
+                raise ValueError(
+                    f"curriculum_target_reward={self.curriculum_target_reward} lies outside the reward's range "
+                    f"curriculum_reward_range=[{low}, {high}]: the adaptive mean could only ever move one way."
+                )
+        _check_float("curriculum_eta", self.curriculum_eta, "> 0", lambda v: v > 0)
+        _check_float("curriculum_alpha", self.curriculum_alpha, "> 0", lambda v: v > 0)
+        _check_float("curriculum_reward_ema", self.curriculum_reward_ema, "in (0, 1]", lambda v: 0.0 < v <= 1.0)
+        _check_float("curriculum_online_weight", self.curriculum_online_weight, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
         if self.curriculum_update_delay_steps is not None and self.curriculum_update_delay_steps < 1:
             raise ValueError(f"curriculum_update_delay_steps must be >= 1, got {self.curriculum_update_delay_steps}.")
         super().__post_init__()
@@ -391,9 +398,18 @@ class CurriculumTrainerMixin:
 
     def _load_optimizer_and_scheduler(self, checkpoint):
         super()._load_optimizer_and_scheduler(checkpoint)
-        if self.curriculum_sampler is None or checkpoint is None:
+        if checkpoint is None:
             return
         path = os.path.join(checkpoint, CURRICULUM_STATE_NAME)
+        if self.curriculum_sampler is None:
+            if os.path.exists(path):
+                with open(path, encoding="utf-8") as f:
+                    strategy = json.load(f).get("strategy")
+                raise ValueError(
+                    f"{checkpoint} was written by a curriculum={strategy!r} run, but this run has curriculum='none': "
+                    f"resuming would silently train on TRL's sampler instead. Resume with --curriculum {strategy}."
+                )
+            return
         if not os.path.exists(path):
             raise FileNotFoundError(
                 f"{path} is missing: this checkpoint was not written by a curriculum={self.args.curriculum!r} run, "

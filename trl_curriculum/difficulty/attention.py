@@ -54,7 +54,7 @@ class VLMAdapter:
     def image_token_id(self, model) -> int:
         raise NotImplementedError
 
-    def image_grids(self, inputs) -> list[tuple[int, int]]:
+    def image_grids(self, inputs, model) -> list[tuple[int, int]]:
         """Per image, the ``(rows, cols)`` grid its visual tokens lie on, in token order (row-major)."""
         raise NotImplementedError
 
@@ -64,7 +64,8 @@ class VLMAdapter:
 
 
 class QwenVLAdapter(VLMAdapter):
-    """Qwen2-VL and Qwen2.5-VL: ``<|image_pad|>`` tokens, one per 2x2 merged patch, row-major over the grid."""
+    """Qwen2-VL and Qwen2.5-VL: ``<|image_pad|>`` tokens, one per merged block of
+    ``spatial_merge_size x spatial_merge_size`` patches (2 x 2 in the released models), row-major over the grid."""
 
     model_types = ("qwen2_vl", "qwen2_5_vl")
 
@@ -83,8 +84,8 @@ class QwenVLAdapter(VLMAdapter):
     def image_token_id(self, model) -> int:
         return int(model.config.image_token_id)
 
-    def image_grids(self, inputs) -> list[tuple[int, int]]:
-        merge = 2
+    def image_grids(self, inputs, model) -> list[tuple[int, int]]:
+        merge = int(getattr(model.config.vision_config, "spatial_merge_size", 2))
         grids = []
         for t, h, w in inputs["image_grid_thw"].tolist():
             if t != 1:
@@ -182,9 +183,12 @@ def capture_attention(model, probe: AttentionProbe, adapter: VLMAdapter | None =
     adapter = adapter or adapter_for(model)
     config = adapter.text_config(model)
     original = config._attn_implementation or "eager"
-    name = f"sade_probe+{original}"
+    eager = adapter.eager_attention(model)
+    # One wrapper per (implementation, model family): each family has its own eager function, so a name shared
+    # across families would keep the first family's.
+    name = f"sade_probe+{original}+{eager.__module__.rsplit('.', 1)[-1]}"
     if name not in ALL_ATTENTION_FUNCTIONS._global_mapping:
-        ALL_ATTENTION_FUNCTIONS.register(name, _probe_attention(original, adapter.eager_attention(model)))
+        ALL_ATTENTION_FUNCTIONS.register(name, _probe_attention(original, eager))
         mask = ALL_MASK_ATTENTION_FUNCTIONS._global_mapping.get(original, ALL_MASK_ATTENTION_FUNCTIONS._global_mapping["sdpa"])
         ALL_MASK_ATTENTION_FUNCTIONS.register(name, mask)
     config._attn_implementation = name

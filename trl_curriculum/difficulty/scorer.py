@@ -59,9 +59,12 @@ def as_messages(prompt) -> list[dict]:
     return messages
 
 
-def _instruction(messages) -> str:
+def _instruction_blocks(messages) -> list[str]:
+    """The text blocks of the last user message, as the chat template writes them (one after the other)."""
     users = [m for m in messages if m["role"] == "user"]
-    return " ".join(b.get("text", "") for b in users[-1]["content"] if b.get("type") == "text") if users else ""
+    if not users:
+        return []
+    return [b.get("text", "") for b in users[-1]["content"] if b.get("type") == "text" and b.get("text", "").strip()]
 
 
 def mask_from(value, size: tuple[int, int]) -> np.ndarray:
@@ -103,7 +106,7 @@ class DifficultyEstimator:
         texts = [self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch]
         self.tokenizer.padding_side = "left"
         inputs = self.processor(text=texts, images=images, padding=True, return_tensors="pt")
-        grids = self.adapter.image_grids(inputs)
+        grids = self.adapter.image_grids(inputs, self.model)
         if len(grids) != len(texts):
             raise ValueError(f"Each row needs exactly one image; got {len(grids)} images for {len(texts)} rows.")
         image_id = self.adapter.image_token_id(self.model)
@@ -119,7 +122,7 @@ class DifficultyEstimator:
                 raise ValueError("Re-tokenising the prompt did not reproduce the processor's input ids; the adapter's "
                                  "placeholder expansion does not match this processor.")
             after_image = expanded.rfind(self.processor.image_token) + len(self.processor.image_token)
-            span, source = _span(expanded, after_image, target, description, _instruction(messages))
+            span, source = _span(expanded, after_image, target, description, _instruction_blocks(messages))
             tokens = [pad + t for t, (a, b) in enumerate(encoded["offset_mapping"]) if a < span[1] and b > span[0] and b > a]
             if not tokens:
                 raise ValueError(f"Row {i}: no token covers the target text {expanded[span[0]:span[1]]!r}.")
@@ -173,18 +176,30 @@ def _pad(rows: list[list[int]]) -> torch.Tensor:
     return torch.tensor([r + [0] * (width - len(r)) for r in rows], dtype=torch.long)
 
 
-def _span(text: str, start: int, target: str | None, description: str | None, instruction: str) -> tuple[tuple[int, int], str]:
-    """Char span, after ``start`` (case-insensitive), of the target phrase, else of the whole description, else
-    of the whole instruction."""
+def _phrase(wanted: str) -> re.Pattern:
+    """A phrase as whole words, case-insensitive: "car" matches "the car." but not "scarlet"."""
+    return re.compile(rf"(?<!\w){re.escape(wanted.strip())}(?!\w)", flags=re.IGNORECASE)
+
+
+def _span(text: str, start: int, target: str | None, description: str | None,
+          instruction: list[str]) -> tuple[tuple[int, int], str]:
+    """Char span, after ``start``, of the target phrase (whole words), else of the whole description, else of
+    the instruction: its text blocks found in order, from the first one's start to the last one's end."""
     for wanted, source in ((target, "phrase"), (description, "description")):
-        if wanted:
-            match = re.search(re.escape(wanted.strip()), text[start:], flags=re.IGNORECASE)
+        if wanted and wanted.strip():
+            match = _phrase(wanted).search(text, start)
             if match:
-                return (start + match.start(), start + match.end()), source
-    if instruction:
-        at = text.rfind(instruction)
-        if at >= 0:
-            return (at, at + len(instruction)), "instruction"
+                return (match.start(), match.end()), source
+    first = last = None
+    at = start
+    for block in instruction:
+        found = text.find(block, at)
+        if found < 0:
+            break
+        first = found if first is None else first
+        last = at = found + len(block)
+    if first is not None:
+        return (first, last), "instruction"
     return (start, len(text)), "instruction"
 
 
