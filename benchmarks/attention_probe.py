@@ -9,7 +9,8 @@ A model of Qwen2.5-VL's architecture with random weights (M-RoPE, GQA, windowed 
 
 Time: median of ``--repeats`` forwards per mode, interleaved, in this process. Peak memory: each mode in a
 fresh subprocess, the kernel's peak-RSS counter reset after setup (``/proc/self/clear_refs``) and one cold forward
-run, so the figure is what the forward itself adds. Then scoring throughput of ``score_dataset`` on 200 synthetic CityNav rows with
+run, so the figure is what the forward itself adds. Then scoring throughput of ``score_dataset`` on 200 synthetic
+CityNav rows with
 the tiny offline model.
 
     python benchmarks/attention_probe.py [--hidden 1024 --layers 16 --repeats 3]
@@ -32,8 +33,10 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from PIL import Image  # noqa: E402
 
-DESCRIPTION = ("the white car parked in the square-shaped parking area at the left side of the St Teresa of the Child "
-               "Jesus catholic church along the road named Wellington Road, next to a red building with a gray roof")
+DESCRIPTION = (
+    "the white car parked in the square-shaped parking area at the left side of the St Teresa of the Child "
+    "Jesus catholic church along the road named Wellington Road, next to a red building with a gray roof"
+)
 
 
 def build(hidden: int, layers: int):
@@ -42,8 +45,16 @@ def build(hidden: int, layers: int):
 
     tokenizer = build_tokenizer(tokenizer_corpus() + [DESCRIPTION], vocab_size=1024)
     processor = build_vl_processor(tokenizer, max_image_tokens=1300)
-    model = build_vl_model(tokenizer, hidden_size=hidden, num_layers=layers, num_heads=16, num_kv_heads=4,
-                           intermediate_size=int(hidden * 2.75), vision_depth=4, vision_hidden_size=256).eval()
+    model = build_vl_model(
+        tokenizer,
+        hidden_size=hidden,
+        num_layers=layers,
+        num_heads=16,
+        num_kv_heads=4,
+        intermediate_size=int(hidden * 2.75),
+        vision_depth=4,
+        vision_hidden_size=256,
+    ).eval()
     return model, processor
 
 
@@ -129,8 +140,10 @@ def main():
     model, processor = build(args.hidden, args.layers)
     inputs, probe, image_tokens, text_tokens = inputs_for(model, processor)
     params = sum(p.numel() for p in model.parameters()) / 1e6
-    print(f"model: Qwen2.5-VL architecture, {params:.0f}M parameters (text {args.layers} layers x {args.hidden}), "
-          f"{image_tokens} image tokens + {text_tokens} text tokens, {torch.get_num_threads()} threads")
+    print(
+        f"model: Qwen2.5-VL architecture, {params:.0f}M parameters (text {args.layers} layers x {args.hidden}), "
+        f"{image_tokens} image tokens + {text_tokens} text tokens, {torch.get_num_threads()} threads"
+    )
     modes = ("sdpa", "probe", "eager")
     forward("sdpa", model, inputs, probe)
     times = {m: [] for m in modes}
@@ -143,8 +156,21 @@ def main():
     memory = {m: [] for m in modes}
     for _ in range(args.memory_runs):  # peak RSS is allocator-noisy: the median of fresh processes
         for mode in modes:
-            out = subprocess.run([sys.executable, __file__, "--child", mode, "--hidden", str(args.hidden), "--layers", str(args.layers)],
-                                 capture_output=True, text=True, check=True)
+            out = subprocess.run(
+                [
+                    sys.executable,
+                    __file__,
+                    "--child",
+                    mode,
+                    "--hidden",
+                    str(args.hidden),
+                    "--layers",
+                    str(args.layers),
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             memory[mode].append(json.loads(out.stdout.strip().splitlines()[-1])["peak_mb"])
     memory = {m: statistics.median(v) for m, v in memory.items()}
     base_t, base_m = statistics.median(times["sdpa"]), memory["sdpa"]
@@ -154,9 +180,11 @@ def main():
         print(f"{mode:>6} {t:>8.2f} {t / base_t:>7.2f} {memory[mode]:>10.0f} {memory[mode] / base_m:>7.2f}")
     heads, queries = model.config.text_config.num_attention_heads, int(probe.query_valid.sum())
     transient = heads * queries * (image_tokens + text_tokens) * 4 * 2 / 2**20
-    print(f"probe's own tensors: {transient:.2f} MiB transient per layer (scores + probabilities, {queries} queries), "
-          f"{captured.numel() * 4 / 1024:.0f} KiB kept ({tuple(captured.shape)}) vs eager's "
-          f"{args.layers * 16 * (image_tokens + text_tokens) ** 2 * 4 / 2**20:.0f} MiB of L x L probabilities")
+    print(
+        f"probe's own tensors: {transient:.2f} MiB transient per layer (scores + probabilities, {queries} queries), "
+        f"{captured.numel() * 4 / 1024:.0f} KiB kept ({tuple(captured.shape)}) vs eager's "
+        f"{args.layers * 16 * (image_tokens + text_tokens) ** 2 * 4 / 2**20:.0f} MiB of L x L probabilities"
+    )
     print(f"scoring throughput (tiny model, 200 synthetic rows, batch 8): {scoring_throughput():.1f} samples/s")
 
 

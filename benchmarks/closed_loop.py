@@ -61,8 +61,14 @@ def main():
         func(completions, **columns)
     reward_s = time.perf_counter() - start
     print(f"closed loop, oracle, {episodes} episodes x 2 queries at max_pixels={args.max_pixels}, 1 thread:")
-    print(f"  {episodes / loop_s:8.1f} episodes/s  ({loop_s / episodes * 1e3:.2f} ms/episode; SR {evaluation.summary['overall']['SR']:.1f}%)")
-    print(f"  parse only: {n / parse_s:10.0f} completions/s  -> loop costs {loop_s / parse_s:.0f}x parsing the same completions")
+    print(
+        f"  {episodes / loop_s:8.1f} episodes/s  ({loop_s / episodes * 1e3:.2f} ms/episode; "
+        f"SR {evaluation.summary['overall']['SR']:.1f}%)"
+    )
+    print(
+        f"  parse only: {n / parse_s:10.0f} completions/s  -> loop costs {loop_s / parse_s:.0f}x parsing the same "
+        "completions"
+    )
     print(f"rewards (goal + landmark IoU + format), {n} completions: {n / reward_s:8.0f} completions/s")
 
 

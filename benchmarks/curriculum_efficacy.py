@@ -64,14 +64,33 @@ class HeldOut(TrainerCallback):
 
 def run_arm(arm: str, seed: int, warm, tokenizer, pool, held_out, args, workdir) -> dict:
     config = CurriculumGRPOConfig(
-        output_dir=str(Path(workdir) / f"{arm}-{seed}"), use_cpu=True, seed=seed, data_seed=seed, max_steps=args.steps,
-        per_device_train_batch_size=args.prompts_per_step * args.generations, num_generations=args.generations,
-        max_completion_length=4, learning_rate=args.lr, lr_scheduler_type="constant", beta=0.0, temperature=1.0,
-        logging_steps=1, save_strategy="no", report_to="none", disable_tqdm=True, **ARMS[arm],
+        output_dir=str(Path(workdir) / f"{arm}-{seed}"),
+        use_cpu=True,
+        seed=seed,
+        data_seed=seed,
+        max_steps=args.steps,
+        per_device_train_batch_size=args.prompts_per_step * args.generations,
+        num_generations=args.generations,
+        max_completion_length=4,
+        learning_rate=args.lr,
+        lr_scheduler_type="constant",
+        beta=0.0,
+        temperature=1.0,
+        logging_steps=1,
+        save_strategy="no",
+        report_to="none",
+        disable_tqdm=True,
+        **ARMS[arm],
     )
     held = HeldOut(tokenizer, held_out, args.eval_every)
-    trainer = CurriculumGRPOTrainer(model=task.clone(warm), args=config, reward_funcs=task.make_reward(tokenizer),
-                                    train_dataset=pool, processing_class=tokenizer, callbacks=[held])
+    trainer = CurriculumGRPOTrainer(
+        model=task.clone(warm),
+        args=config,
+        reward_funcs=task.make_reward(tokenizer),
+        train_dataset=pool,
+        processing_class=tokenizer,
+        callbacks=[held],
+    )
     for quiet in (PrinterCallback, ProgressCallback):
         trainer.remove_callback(quiet)
     start = time.perf_counter()
@@ -83,11 +102,18 @@ def run_arm(arm: str, seed: int, warm, tokenizer, pool, held_out, args, workdir)
     rewards = [c["reward"] for c in held.curve]
     reached = next((c["step"] for c in held.curve if c["reward"] >= args.threshold), None)
     return {
-        "arm": arm, "seed": seed, "curve": held.curve, "final_reward": rewards[-1], "final_success": held.curve[-1]["success"],
-        "final_hard_reward": held.curve[-1]["hard_reward"], "area": task.auc(steps, rewards), "steps_to_threshold": reached,
+        "arm": arm,
+        "seed": seed,
+        "curve": held.curve,
+        "final_reward": rewards[-1],
+        "final_success": held.curve[-1]["success"],
+        "final_hard_reward": held.curve[-1]["hard_reward"],
+        "area": task.auc(steps, rewards),
+        "steps_to_threshold": reached,
         "frac_reward_zero_std": float(np.mean(zero)) if zero else float("nan"),
         "train_reward": float(np.mean([h["reward"] for h in history if "reward" in h])),
-        "mu_first_last": [mus[0], mus[-1]] if mus else None, "seconds": time.perf_counter() - start,
+        "mu_first_last": [mus[0], mus[-1]] if mus else None,
+        "seconds": time.perf_counter() - start,
     }
 
 
@@ -106,22 +132,29 @@ def summarise(results: list[dict], args) -> tuple[str, dict]:
         reached = [r["steps_to_threshold"] for r in runs]
         hit = [s for s in reached if s is not None]
         summary[arm] = {
-            "final_reward": [r["final_reward"] for r in runs], "final_success": [r["final_success"] for r in runs],
-            "final_hard_reward": [r["final_hard_reward"] for r in runs], "area": [r["area"] for r in runs],
-            "steps_to_threshold": reached, "frac_reward_zero_std": [r["frac_reward_zero_std"] for r in runs],
+            "final_reward": [r["final_reward"] for r in runs],
+            "final_success": [r["final_success"] for r in runs],
+            "final_hard_reward": [r["final_hard_reward"] for r in runs],
+            "area": [r["area"] for r in runs],
+            "steps_to_threshold": reached,
+            "frac_reward_zero_std": [r["frac_reward_zero_std"] for r in runs],
         }
         steps_cell = f"{statistics.mean(hit):.0f} ({len(hit)}/{len(runs)} seeds)" if hit else f"never (0/{len(runs)})"
         # the same seed shares pool, warm start and held-out set across arms: paired differences cancel that noise
         baseline = {r["seed"]: r for r in by_arm.get("uniform", [])}
         paired = [r["area"] - baseline[r["seed"]]["area"] for r in runs if r["seed"] in baseline]
         summary[arm]["area_minus_uniform"] = paired
-        rows.append(f"| {arm} | {mean_sd(summary[arm]['final_reward'])} | {mean_sd(summary[arm]['final_success'])} | "
-                    f"{mean_sd(summary[arm]['final_hard_reward'])} | {mean_sd(summary[arm]['area'])} | "
-                    f"{mean_sd(paired) if arm != 'uniform' else '-'} | {steps_cell} | "
-                    f"{mean_sd(summary[arm]['frac_reward_zero_std'])} |")
-    header = (f"| arm | final held-out reward | final success | hard-third reward | curve mean (area) | "
-              f"area - uniform (paired) | steps to reward >= {args.threshold} | frac_reward_zero_std |\n"
-              "|---|---|---|---|---|---|---|---|")
+        rows.append(
+            f"| {arm} | {mean_sd(summary[arm]['final_reward'])} | {mean_sd(summary[arm]['final_success'])} | "
+            f"{mean_sd(summary[arm]['final_hard_reward'])} | {mean_sd(summary[arm]['area'])} | "
+            f"{mean_sd(paired) if arm != 'uniform' else '-'} | {steps_cell} | "
+            f"{mean_sd(summary[arm]['frac_reward_zero_std'])} |"
+        )
+    header = (
+        f"| arm | final held-out reward | final success | hard-third reward | curve mean (area) | "
+        f"area - uniform (paired) | steps to reward >= {args.threshold} | frac_reward_zero_std |\n"
+        "|---|---|---|---|---|---|---|---|"
+    )
     return header + "\n" + "\n".join(rows), summary
 
 
@@ -134,7 +167,11 @@ def plot(results: list[dict], out_png: Path) -> None:
         mean, sd = values.mean(0), values.std(0)
         ax.plot(steps, mean, label=arm, lw=1.8)
         ax.fill_between(steps, mean - sd, mean + sd, alpha=0.15)
-    ax.set(xlabel="training step", ylabel="held-out reward (greedy)", title="Held-out reward vs training step (mean ± sd over seeds)")
+    ax.set(
+        xlabel="training step",
+        ylabel="held-out reward (greedy)",
+        title="Held-out reward vs training step (mean ± sd over seeds)",
+    )
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -180,23 +217,33 @@ def main():
             warm, loss = task.warm_start(task.route_model(tokenizer, seed), tokenizer, pool, args.sft_steps, seed)
             pool = pool.add_column("difficulty", task.pass_rate_difficulty(warm, tokenizer, pool, seed=seed))
             start = task.held_out_scores(warm, tokenizer, held_out, task.difficulty_thirds(held_out))
-            print(f"seed {seed}: warm start loss {loss:.3f}, held-out reward {start['reward']:.3f} "
-                  f"(easy {start['easy_reward']:.2f}, hard {start['hard_reward']:.2f}); "
-                  f"difficulty mean {np.mean(pool['difficulty']):.3f}, corr. with proxy "
-                  f"{np.corrcoef(pool['difficulty'], pool['proxy_difficulty'])[0, 1]:.2f}")
+            print(
+                f"seed {seed}: warm start loss {loss:.3f}, held-out reward {start['reward']:.3f} "
+                f"(easy {start['easy_reward']:.2f}, hard {start['hard_reward']:.2f}); "
+                f"difficulty mean {np.mean(pool['difficulty']):.3f}, corr. with proxy "
+                f"{np.corrcoef(pool['difficulty'], pool['proxy_difficulty'])[0, 1]:.2f}"
+            )
             for arm in ARMS:
                 result = run_arm(arm, seed, warm, tokenizer, pool, held_out, args, workdir)
                 results.append(result)
-                print(f"  {arm:>9}: final reward {result['final_reward']:.3f}, area {result['area']:.3f}, "
-                      f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s")
+                print(
+                    f"  {arm:>9}: final reward {result['final_reward']:.3f}, area {result['area']:.3f}, "
+                    f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s"
+                )
     table, summary = summarise(results, args)
     minutes = (time.perf_counter() - started) / 60
-    setting = (f"{args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x {args.generations} generations per "
-               f"step, lr {args.lr}, sigma {args.sigma}, adaptive online weight {args.online_weight}, pool {args.pool}, "
-               f"held-out {args.held_out}; {minutes:.1f} min")
-    text = "\n".join([f"# Curriculum efficacy{' (quick smoke run: no claim)' if args.quick else ''}", "", setting, "", table, ""])
+    setting = (
+        f"{args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x {args.generations} "
+        f"generations per step, lr {args.lr}, sigma {args.sigma}, adaptive online weight {args.online_weight}, "
+        f"pool {args.pool}, held-out {args.held_out}; {minutes:.1f} min"
+    )
+    text = "\n".join(
+        [f"# Curriculum efficacy{' (quick smoke run: no claim)' if args.quick else ''}", "", setting, "", table, ""]
+    )
     (out / "curriculum_efficacy.md").write_text(text)
-    (out / "curriculum_efficacy.json").write_text(json.dumps({"setting": setting, "summary": summary, "runs": results}, indent=1))
+    (out / "curriculum_efficacy.json").write_text(
+        json.dumps({"setting": setting, "summary": summary, "runs": results}, indent=1)
+    )
     plot(results, out / "curriculum_efficacy.png")
     print(text)
     print(f"Wrote {out / 'curriculum_efficacy.md'}, .json and .png")

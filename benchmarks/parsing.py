@@ -26,11 +26,14 @@ SHAPES = {
     "the key repeated": lambda n: '"target_location": [' * (n // 20),
     "box with a digit run": lambda n: '<think>{"landmark_bbox": [1, 2, 3, ' + "9" * n,
     "whitespace run in a field": lambda n: '<answer>{"target_location": [' + " " * n + "1",
-    "well-formed, long reasoning": lambda n: "<think>" + "a" * n + '{"landmark_bbox": [1, 2, 3, 4]}</think>'
-                                             '<answer>{"target_location": [5, 6]}</answer>',
+    "well-formed, long reasoning": lambda n: (
+        "<think>" + "a" * n + '{"landmark_bbox": [1, 2, 3, 4]}</think><answer>{"target_location": [5, 6]}</answer>'
+    ),
 }
 OLD_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-OLD_LOCATION = re.compile(rf"[\"']?target_location[\"']?\s*:\s*\[\s*({OLD_NUMBER})\s*,\s*({OLD_NUMBER})\s*\]", re.ASCII)
+OLD_LOCATION = re.compile(
+    rf"[\"']?target_location[\"']?\s*:\s*\[\s*({OLD_NUMBER})\s*,\s*({OLD_NUMBER})\s*\]", re.ASCII
+)
 
 
 def timed(fn, repeats: int) -> float:
@@ -51,7 +54,9 @@ def main():
     print("| shape | " + " | ".join(SIZES) + " | cost per KB at 64 KB / 1 MB vs 1 KB |")
     print("|---|" + "---|" * (len(SIZES) + 1))
     for name, make in SHAPES.items():
-        seconds = {size: timed(lambda t=make(n): parsing.parse_completion(t), args.repeats) for size, n in SIZES.items()}
+        seconds = {
+            size: timed(lambda t=make(n): parsing.parse_completion(t), args.repeats) for size, n in SIZES.items()
+        }
         per_kb = {size: seconds[size] / (n / 1024) for size, n in SIZES.items()}
         cells = [f"{seconds[s] * 1e3:.3f} ms" for s in SIZES]
         ratios = f"{per_kb['64 KB'] / per_kb['1 KB']:.2f}x / {per_kb['1 MB'] / per_kb['1 KB']:.2f}x"
@@ -63,15 +68,23 @@ def main():
         a = timed(lambda: OLD_LOCATION.search(digits), 1)
         b = timed(lambda: re.search(r"<think>(.*?)</think>", think * 16, re.DOTALL), 1)
         c = timed(lambda: parsing.parse_completion(digits), args.repeats)
-        print(f"  n = {n}: old number pattern {a * 1e3:.1f} ms, old think pattern on {16 * len(think)} chars "
-              f"{b * 1e3:.1f} ms; the parser now: {c * 1e3:.3f} ms ({a / c:.0f}x faster)")
+        print(
+            f"  n = {n}: old number pattern {a * 1e3:.1f} ms, old think pattern on {16 * len(think)} chars "
+            f"{b * 1e3:.1f} ms; the parser now: {c * 1e3:.3f} ms ({a / c:.0f}x faster)"
+        )
     funcs, _ = citynav_reward_funcs()
     batch = [SHAPES["well-formed, long reasoning"](2000 + i) for i in range(256)]
-    columns = {"target_px": [[5.0, 6.0]] * 256, "metres_per_pixel": [0.1] * 256, "landmark_boxes_px": [[[1, 2, 3, 4]]] * 256}
+    columns = {
+        "target_px": [[5.0, 6.0]] * 256,
+        "metres_per_pixel": [0.1] * 256,
+        "landmark_boxes_px": [[[1, 2, 3, 4]]] * 256,
+    }
     once = timed(lambda: [f(batch, **columns) for f in funcs], args.repeats)
     single = timed(lambda: funcs[0](batch, **columns), args.repeats)
-    print(f"\nThree rewards on a batch of 256 ~2 KB completions: {once * 1e3:.2f} ms; the first reward alone (which "
-          f"parses) {single * 1e3:.2f} ms: the other two add {(once - single) / single:.2f}x of it.")
+    print(
+        f"\nThree rewards on a batch of 256 ~2 KB completions: {once * 1e3:.2f} ms; the first reward alone (which "
+        f"parses) {single * 1e3:.2f} ms: the other two add {(once - single) / single:.2f}x of it."
+    )
 
 
 if __name__ == "__main__":

@@ -49,12 +49,14 @@ def route_dataset(num_rows: int, seed: int) -> Dataset:
         if not (0 <= tx <= 9 and 0 <= ty <= 9):
             continue
         relation = " , ".join(parts) + " of " if parts else ""
-        rows.append({
-            "prompt": f"find the car {relation}{x} {y} . answer :",
-            "answer": f"{tx} {ty}",
-            "proxy_difficulty": offsets + 0.5 * relations + float(rng.uniform(0, 0.01)),
-            "relations": relations,
-        })
+        rows.append(
+            {
+                "prompt": f"find the car {relation}{x} {y} . answer :",
+                "answer": f"{tx} {ty}",
+                "proxy_difficulty": offsets + 0.5 * relations + float(rng.uniform(0, 0.01)),
+                "relations": relations,
+            }
+        )
     return Dataset.from_list(rows)
 
 
@@ -63,15 +65,27 @@ def route_tokenizer() -> PreTrainedTokenizerFast:
     vocab = {w: i for i, w in enumerate(["<|endoftext|>", "<|im_end|>"] + WORDS)}
     tokenizer = Tokenizer(models.WordLevel(vocab=vocab, unk_token="<|endoftext|>"))
     tokenizer.pre_tokenizer = pre_tokenizers.WhitespaceSplit()
-    wrapped = PreTrainedTokenizerFast(tokenizer_object=tokenizer, eos_token="<|im_end|>", pad_token="<|endoftext|>", padding_side="left")
+    wrapped = PreTrainedTokenizerFast(
+        tokenizer_object=tokenizer, eos_token="<|im_end|>", pad_token="<|endoftext|>", padding_side="left"
+    )
     return wrapped
 
 
 def route_model(tokenizer, seed: int) -> Qwen2ForCausalLM:
     torch.manual_seed(seed)
-    config = Qwen2Config(vocab_size=len(tokenizer), hidden_size=128, intermediate_size=256, num_hidden_layers=3,
-                         num_attention_heads=4, num_key_value_heads=2, max_position_embeddings=64, tie_word_embeddings=True,
-                         bos_token_id=None, eos_token_id=tokenizer.eos_token_id, pad_token_id=tokenizer.pad_token_id)
+    config = Qwen2Config(
+        vocab_size=len(tokenizer),
+        hidden_size=128,
+        intermediate_size=256,
+        num_hidden_layers=3,
+        num_attention_heads=4,
+        num_key_value_heads=2,
+        max_position_embeddings=64,
+        tie_word_embeddings=True,
+        bos_token_id=None,
+        eos_token_id=tokenizer.eos_token_id,
+        pad_token_id=tokenizer.pad_token_id,
+    )
     model = Qwen2ForCausalLM(config)
     model.generation_config.eos_token_id = tokenizer.eos_token_id
     model.generation_config.pad_token_id = tokenizer.pad_token_id
@@ -136,7 +150,9 @@ def warm_start(model, tokenizer, dataset: Dataset, steps: int, seed: int, batch_
 
 
 @torch.no_grad()
-def completions(model, tokenizer, prompts: list[str], samples: int = 1, batch_size: int = 512, seed: int = 0) -> list[list[list[int]]]:
+def completions(
+    model, tokenizer, prompts: list[str], samples: int = 1, batch_size: int = 512, seed: int = 0
+) -> list[list[list[int]]]:
     """Token ids of the completions (up to EOS, inclusive) of each prompt: greedy when ``samples == 1``."""
     was_training = model.training
     model.eval()
@@ -145,8 +161,15 @@ def completions(model, tokenizer, prompts: list[str], samples: int = 1, batch_si
     for start in range(0, len(prompts), batch_size):
         chunk = prompts[start : start + batch_size]
         enc = tokenizer(chunk, return_tensors="pt", padding=True, add_special_tokens=False)
-        generated = model.generate(**enc, max_new_tokens=4, do_sample=samples > 1, temperature=1.0 if samples > 1 else None,
-                                   top_k=None, top_p=None, num_return_sequences=samples)
+        generated = model.generate(
+            **enc,
+            max_new_tokens=4,
+            do_sample=samples > 1,
+            temperature=1.0 if samples > 1 else None,
+            top_k=None,
+            top_p=None,
+            num_return_sequences=samples,
+        )
         new = generated[:, enc["input_ids"].shape[1] :].tolist()
         for i in range(len(chunk)):
             group = []
@@ -162,7 +185,10 @@ def pass_rate_difficulty(model, tokenizer, dataset: Dataset, samples: int = 8, s
     """The estimator: ``1 - mean reward`` of ``samples`` sampled completions of each prompt, by this model."""
     reward = make_reward(tokenizer)
     groups = completions(model, tokenizer, list(dataset["prompt"]), samples=samples, seed=seed)
-    return [1.0 - float(np.mean(reward(None, group, [answer] * len(group)))) for group, answer in zip(groups, dataset["answer"])]
+    return [
+        1.0 - float(np.mean(reward(None, group, [answer] * len(group))))
+        for group, answer in zip(groups, dataset["answer"])
+    ]
 
 
 def held_out_scores(model, tokenizer, dataset: Dataset, thirds: list[np.ndarray]) -> dict:
@@ -170,14 +196,18 @@ def held_out_scores(model, tokenizer, dataset: Dataset, thirds: list[np.ndarray]
     reward = make_reward(tokenizer)
     ids = [group[0] for group in completions(model, tokenizer, list(dataset["prompt"]))]
     values = np.array(reward(None, ids, list(dataset["answer"])))
-    return {"reward": float(values.mean()), "success": float((values == 1.0).mean()), "hard_reward": float(values[thirds[2]].mean()),
-            "easy_reward": float(values[thirds[0]].mean())}
+    return {
+        "reward": float(values.mean()),
+        "success": float((values == 1.0).mean()),
+        "hard_reward": float(values[thirds[2]].mean()),
+        "easy_reward": float(values[thirds[0]].mean()),
+    }
 
 
 def difficulty_thirds(dataset: Dataset) -> list[np.ndarray]:
     """Row indices of the held-out set's easy / medium / hard thirds (by the proxy)."""
     order = np.argsort(np.array(dataset["proxy_difficulty"]), kind="stable")
-    return [part for part in np.array_split(order, 3)]
+    return list(np.array_split(order, 3))
 
 
 def clone(model):

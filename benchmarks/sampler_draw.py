@@ -44,7 +44,9 @@ def main():
 
         # Amortise RepeatSampler's permutation over a whole epoch, as training does.
         start = time.perf_counter()
-        reference = RepeatSampler(list(range(rows)) if rows <= 1000 else range(rows), GENERATIONS, batch_size=UNIQUE, seed=0)
+        reference = RepeatSampler(
+            list(range(rows)) if rows <= 1000 else range(rows), GENERATIONS, batch_size=UNIQUE, seed=0
+        )
         stream = iter(reference)
         first = time.perf_counter()
         next(stream)

@@ -42,14 +42,28 @@ def length_reward(completions, **kwargs):
 
 def median_step_s(curriculum, dataset, tokenizer, steps, output_dir):
     args = CurriculumGRPOConfig(
-        output_dir=output_dir, use_cpu=True, curriculum=curriculum, max_steps=steps, per_device_train_batch_size=8,
-        num_generations=4, max_completion_length=8, learning_rate=1e-4, logging_steps=steps, save_strategy="no",
-        report_to="none", disable_tqdm=True, seed=0,
+        output_dir=output_dir,
+        use_cpu=True,
+        curriculum=curriculum,
+        max_steps=steps,
+        per_device_train_batch_size=8,
+        num_generations=4,
+        max_completion_length=8,
+        learning_rate=1e-4,
+        logging_steps=steps,
+        save_strategy="no",
+        report_to="none",
+        disable_tqdm=True,
+        seed=0,
     )
     clock = StepClock()
     trainer = CurriculumGRPOTrainer(
-        model=build_causal_lm(tokenizer), args=args, reward_funcs=length_reward, train_dataset=dataset,
-        processing_class=tokenizer, callbacks=[clock],
+        model=build_causal_lm(tokenizer),
+        args=args,
+        reward_funcs=length_reward,
+        train_dataset=dataset,
+        processing_class=tokenizer,
+        callbacks=[clock],
     )
     trainer.remove_callback(PrinterCallback)
     trainer.train()
@@ -74,13 +88,20 @@ def main():
             for arm in order:
                 times[arm].append(step[arm])
             ratios.append(step["gaussian"] / step["none"])
-            print(f"repeat {repeat}: none {step['none'] * 1e3:.1f} ms/step, gaussian {step['gaussian'] * 1e3:.1f} ms/step, "
-                  f"ratio {ratios[-1]:.3f}")
+            print(
+                f"repeat {repeat}: none {step['none'] * 1e3:.1f} ms/step, "
+                f"gaussian {step['gaussian'] * 1e3:.1f} ms/step, "
+                f"ratio {ratios[-1]:.3f}"
+            )
     print(f"rows={args.rows} steps={args.steps} repeats={args.repeats}")
-    print(f"median step: none {statistics.median(times['none']) * 1e3:.1f} ms, "
-          f"gaussian {statistics.median(times['gaussian']) * 1e3:.1f} ms")
-    print(f"median ratio gaussian/none: {statistics.median(ratios):.3f} "
-          f"(overhead {100 * (statistics.median(ratios) - 1):+.1f}%)")
+    print(
+        f"median step: none {statistics.median(times['none']) * 1e3:.1f} ms, "
+        f"gaussian {statistics.median(times['gaussian']) * 1e3:.1f} ms"
+    )
+    print(
+        f"median ratio gaussian/none: {statistics.median(ratios):.3f} "
+        f"(overhead {100 * (statistics.median(ratios) - 1):+.1f}%)"
+    )
 
 
 if __name__ == "__main__":

@@ -31,8 +31,16 @@ from .prompt import navigation_prompt
 from .render import RenderedMap, render_episode
 
 TASKS = ("grpo", "sft")
-COMPASS_WORDS = ["east (right)", "north-east (upper right)", "north (up)", "north-west (upper left)", "west (left)",
-                 "south-west (lower left)", "south (down)", "south-east (lower right)"]
+COMPASS_WORDS = [
+    "east (right)",
+    "north-east (upper right)",
+    "north (up)",
+    "north-west (upper left)",
+    "west (left)",
+    "south-west (lower left)",
+    "south (down)",
+    "south-east (lower right)",
+]
 
 
 class RowError(ValueError):
@@ -61,11 +69,13 @@ def _grpo_features(with_difficulty: bool) -> Features:
 
 
 def _sft_features() -> Features:
-    return Features({
-        "messages": List({"role": Value("string"), "content": Value("string")}),
-        "images": List(Image()),
-        "episode_id": Value("string"),
-    })
+    return Features(
+        {
+            "messages": List({"role": Value("string"), "content": Value("string")}),
+            "images": List(Image()),
+            "episode_id": Value("string"),
+        }
+    )
 
 
 def target_polygon_m(episode: Episode) -> list[tuple[float, float]]:
@@ -107,8 +117,9 @@ def reasoning_trace(episode: Episode, row: dict) -> str:
         lx, ly = polygon_centroid(landmark.polygon_m)
         direction = COMPASS_WORDS[compass_sector(episode.target_m[0] - lx, episode.target_m[1] - ly)]
         distance = math.hypot(episode.target_m[0] - lx, episode.target_m[1] - ly)
-        lines.append(f"The most relevant red-masked landmark is {landmark.name}, "
-                     f"{json.dumps({'landmark_bbox': box})}.")
+        lines.append(
+            f"The most relevant red-masked landmark is {landmark.name}, {json.dumps({'landmark_bbox': box})}."
+        )
         lines.append(f"The target lies to the {direction} of it, about {distance:.0f} m from its centre.")
     else:
         lines.append("No landmark is highlighted, so I rely on the description alone.")
@@ -121,8 +132,10 @@ def _rows(data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixe
         try:
             rendered = render_episode(data, episode, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
         except Exception as error:  # noqa: BLE001 - named here, re-raised outside the datasets generator
-            raise RowError(f"episode {episode.key} ({episode.split}): could not render its map image: "
-                           f"{type(error).__name__}: {error}") from error
+            raise RowError(
+                f"episode {episode.key} ({episode.split}): could not render its map image: "
+                f"{type(error).__name__}: {error}"
+            ) from error
         row = grpo_row(episode, rendered)
         if "synth_difficulty" in episode.extra:
             row["synth_difficulty"] = float(episode.extra["synth_difficulty"]["score"])
@@ -161,7 +174,9 @@ def build_dataset(
             raise ValueError(f"limit must be >= 1 (or None for every episode), got {limit}.")
         episodes = episodes[:limit]
     if not episodes:
-        raise ValueError(f"No episodes to build in split {split!r}{' tier ' + tier if tier else ''} under {data.root}.")
+        raise ValueError(
+            f"No episodes to build in split {split!r}{' tier ' + tier if tier else ''} under {data.root}."
+        )
     for map_name in sorted({e.map_name for e in episodes}):  # shared files: checked before the first row
         data.check_raster(map_name)
     with_difficulty = all("synth_difficulty" in e.extra for e in episodes)

@@ -23,8 +23,14 @@ def _build(args) -> None:
 
     data = CityNav(args.citynav_root)
     dataset = build_dataset(
-        data, args.split, task=args.task, tier=args.tier, metres_per_pixel=args.metres_per_pixel,
-        max_pixels=args.max_pixels, limit=args.limit, strict=not args.skip_malformed,
+        data,
+        args.split,
+        task=args.task,
+        tier=args.tier,
+        metres_per_pixel=args.metres_per_pixel,
+        max_pixels=args.max_pixels,
+        limit=args.limit,
+        strict=not args.skip_malformed,
     )
     dataset.save_to_disk(args.out)
     print(f"Saved {len(dataset)} {args.task} rows of {args.split} to {args.out}")
@@ -66,9 +72,18 @@ def _eval(args) -> None:
         model = AutoModelForImageTextToText.from_pretrained(args.model, dtype="auto")
         policy = HFPolicy(model.eval(), processor, max_new_tokens=args.max_new_tokens, batch_size=args.batch_size)
     evaluation = evaluate(
-        data, args.split, policy, tier=args.tier, queries=args.queries, actions_per_query=args.max_actions,
-        metres_per_pixel=args.metres_per_pixel, max_pixels=args.max_pixels, batch_size=args.batch_size,
-        limit=args.limit, out_dir=args.out, overwrite=args.overwrite,
+        data,
+        args.split,
+        policy,
+        tier=args.tier,
+        queries=args.queries,
+        actions_per_query=args.max_actions,
+        metres_per_pixel=args.metres_per_pixel,
+        max_pixels=args.max_pixels,
+        batch_size=args.batch_size,
+        limit=args.limit,
+        out_dir=args.out,
+        overwrite=args.overwrite,
     )
     print(evaluation.table())
     failures = evaluation.summary["failures"]
@@ -78,15 +93,26 @@ def _eval(args) -> None:
 
 
 def _add_scale(parser) -> None:
-    parser.add_argument("--metres_per_pixel", type=positive_float, default=None,
-                        help="render the map at least this coarse, in metres per pixel (default: as the budget allows)")
-    parser.add_argument("--max_pixels", type=positive_int, default=1024 * 1024,
-                        help="pixel budget of the map image (default: %(default)s, ~1,300 Qwen2.5-VL visual tokens)")
+    parser.add_argument(
+        "--metres_per_pixel",
+        type=positive_float,
+        default=None,
+        help="render the map at least this coarse, in metres per pixel (default: as the budget allows)",
+    )
+    parser.add_argument(
+        "--max_pixels",
+        type=positive_int,
+        default=1024 * 1024,
+        help="pixel budget of the map image (default: %(default)s, ~1,300 Qwen2.5-VL visual tokens)",
+    )
 
 
 def _add_root(parser) -> None:
-    parser.add_argument("--citynav_root", required=True,
-                        help="CityNav data root: the official files or `citynav synth` output (citynav/, cityrefer/, rgbd/)")
+    parser.add_argument(
+        "--citynav_root",
+        required=True,
+        help="CityNav data root: the official files or `citynav synth` output (citynav/, cityrefer/, rgbd/)",
+    )
 
 
 def parser() -> CommandParser:
@@ -96,7 +122,9 @@ def parser() -> CommandParser:
     synth = add_command(commands, "synth", _synth, help="write a procedural mini-CityNav in the official layout")
     synth.add_argument("--out", required=True, help="output data root")
     synth.add_argument("--seed", type=int, default=0, help="seed of the city (same seed, same files; default: 0)")
-    synth.add_argument("--maps", type=positive_int, default=2, help="maps; the last is 'unseen' when there are several")
+    synth.add_argument(
+        "--maps", type=positive_int, default=2, help="maps; the last is 'unseen' when there are several"
+    )
     synth.add_argument("--episodes", type=positive_int, default=60, help="episodes per map")
     synth.add_argument("--size_m", type=positive_float, default=160.0, help="side of each square map in metres")
 
@@ -104,12 +132,19 @@ def parser() -> CommandParser:
     _add_root(build)
     build.add_argument("--split", required=True, choices=SPLITS, help="which episodes file to build from")
     build.add_argument("--out", required=True, help="output dataset directory")
-    build.add_argument("--task", default="grpo", choices=("grpo", "sft"),
-                       help="grpo: prompt + image + reward columns; sft: messages with a templated answer (default: grpo)")
+    build.add_argument(
+        "--task",
+        default="grpo",
+        choices=("grpo", "sft"),
+        help="grpo: prompt + image + reward columns; sft: messages with a templated answer (default: grpo)",
+    )
     build.add_argument("--tier", default=None, choices=TIERS, help="only one difficulty tier (default: all)")
     build.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
-    build.add_argument("--skip_malformed", action="store_true",
-                       help="skip and count malformed episodes instead of failing on the first")
+    build.add_argument(
+        "--skip_malformed",
+        action="store_true",
+        help="skip and count malformed episodes instead of failing on the first",
+    )
     _add_scale(build)
 
     render = add_command(commands, "render", _render, help="render the map image of one episode to a PNG")
@@ -125,17 +160,29 @@ def parser() -> CommandParser:
     who = evaluation.add_mutually_exclusive_group(required=True)
     who.add_argument("--model", help="model path or hub id (a vision-language model with its processor)")
     who.add_argument("--policy", choices=("random", "landmark", "oracle"), help="a baseline instead of a model")
-    evaluation.add_argument("--out", required=True,
-                            help="output directory (episodes_<split>.jsonl, summary_<split>.json, metrics_<split>.md)")
+    evaluation.add_argument(
+        "--out",
+        required=True,
+        help="output directory (episodes_<split>.jsonl, summary_<split>.json, metrics_<split>.md)",
+    )
     evaluation.add_argument("--overwrite", action="store_true", help="replace results already in --out")
-    evaluation.add_argument("--backend", default="transformers", choices=("transformers", "vllm"),
-                            help="how --model generates: transformers (default) or vLLM (pip install vllm)")
+    evaluation.add_argument(
+        "--backend",
+        default="transformers",
+        choices=("transformers", "vllm"),
+        help="how --model generates: transformers (default) or vLLM (pip install vllm)",
+    )
     evaluation.add_argument("--tier", default=None, choices=TIERS, help="only one difficulty tier (default: all)")
     evaluation.add_argument("--queries", type=positive_int, default=2, help="goal queries per episode (FlightGPT: 2)")
-    evaluation.add_argument("--max_actions", type=positive_int, default=75,
-                            help="planner actions per query (FlightGPT: 75)")
-    evaluation.add_argument("--max_new_tokens", type=positive_int, default=512,
-                            help="completion budget of each query (default: %(default)s, training's budget)")
+    evaluation.add_argument(
+        "--max_actions", type=positive_int, default=75, help="planner actions per query (FlightGPT: 75)"
+    )
+    evaluation.add_argument(
+        "--max_new_tokens",
+        type=positive_int,
+        default=512,
+        help="completion budget of each query (default: %(default)s, training's budget)",
+    )
     evaluation.add_argument("--batch_size", type=positive_int, default=8, help="queries per generate() call")
     evaluation.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
     _add_scale(evaluation)

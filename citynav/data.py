@@ -154,7 +154,9 @@ def parse_episode_key(key: str) -> tuple[str, int, int]:
     """``"map:object:desc"`` -> ``(map_name, object_id, desc_id)``, or a ``ValueError`` saying what is expected."""
     parts = key.rsplit(":", 2)
     if len(parts) != 3 or not parts[1].lstrip("-").isdigit() or not parts[2].lstrip("-").isdigit():
-        raise ValueError(f"Episode id {key!r} must look like 'map_name:object_id:desc_id', e.g. 'birmingham_block_1:12:0'.")
+        raise ValueError(
+            f"Episode id {key!r} must look like 'map_name:object_id:desc_id', e.g. 'birmingham_block_1:12:0'."
+        )
     return parts[0], int(parts[1]), int(parts[2])
 
 
@@ -167,7 +169,9 @@ def pose_from_record(values) -> Pose:
     if len(values) == 6:
         x, y, z, dx, dy, _dz = values
         return Pose(x, y, z, math.atan2(dy, dx))
-    raise ValueError(f"a trajectory pose must have 5 (x,y,z,yaw,pitch) or 6 (x,y,z,dx,dy,dz) numbers, got {len(values)}")
+    raise ValueError(
+        f"a trajectory pose must have 5 (x,y,z,yaw,pitch) or 6 (x,y,z,dx,dy,dz) numbers, got {len(values)}"
+    )
 
 
 def _checked_processed(raw, path: Path, shape: str) -> dict:
@@ -180,11 +184,15 @@ def _checked_processed(raw, path: Path, shape: str) -> dict:
             raise ValueError(f"{path}, map {map_name!r}: expected {{object_id: [descriptions]}}, got {objects!r:.60}.")
         for object_id, entries in objects.items():
             if not isinstance(entries, list):
-                raise ValueError(f"{path}, map {map_name!r}, object {object_id}: expected a list, got {entries!r:.60}.")
+                raise ValueError(
+                    f"{path}, map {map_name!r}, object {object_id}: expected a list, got {entries!r:.60}."
+                )
             for index, entry in enumerate(entries):
-                ok = isinstance(entry, dict) and all(
-                    isinstance(entry.get(key) or [], list) for key in ("landmarks", "surroundings")
-                ) and isinstance(entry.get("target") or "", str)
+                ok = (
+                    isinstance(entry, dict)
+                    and all(isinstance(entry.get(key) or [], list) for key in ("landmarks", "surroundings"))
+                    and isinstance(entry.get("target") or "", str)
+                )
                 if not ok:
                     raise ValueError(
                         f"{path}, map {map_name!r}, object {object_id}, description {index}: expected "
@@ -209,19 +217,34 @@ def read_json(path: Path, what: str):
 
 def load_map_meta(root: Path | None = None) -> dict[str, MapInfo]:
     """Packaged official map metadata, extended or overridden by ``root/map_meta.json`` when present."""
-    sources = [PACKAGED_MAP_META] + ([root / "map_meta.json"] if root is not None and (root / "map_meta.json").exists() else [])
+    sources = [PACKAGED_MAP_META] + (
+        [root / "map_meta.json"] if root is not None and (root / "map_meta.json").exists() else []
+    )
     maps: dict[str, MapInfo] = {}
     for path in sources:
-        data = read_json(path, "map metadata {'maps': {name: {ground_level_m, bounds_m: {x_min, y_min, x_max, y_max}}}}")
+        data = read_json(
+            path, "map metadata {'maps': {name: {ground_level_m, bounds_m: {x_min, y_min, x_max, y_max}}}}"
+        )
         for name, meta in data.get("maps", {}).items():
             try:
                 b = meta["bounds_m"]
-                info = MapInfo(name, float(b["x_min"]), float(b["y_min"]), float(b["x_max"]), float(b["y_max"]), float(meta["ground_level_m"]))
+                info = MapInfo(
+                    name,
+                    float(b["x_min"]),
+                    float(b["y_min"]),
+                    float(b["x_max"]),
+                    float(b["y_max"]),
+                    float(meta["ground_level_m"]),
+                )
             except (KeyError, TypeError, ValueError) as error:
-                raise ValueError(f"{path}, map {name!r}: bad metadata ({error!r}); expected ground_level_m and bounds_m.") from None
+                raise ValueError(
+                    f"{path}, map {name!r}: bad metadata ({error!r}); expected ground_level_m and bounds_m."
+                ) from None
             values = (info.x_min_m, info.y_min_m, info.x_max_m, info.y_max_m, info.ground_level_m)
             if not all(math.isfinite(v) for v in values):
-                raise ValueError(f"{path}, map {name!r}: bounds and ground level must be finite numbers, got {values}.")
+                raise ValueError(
+                    f"{path}, map {name!r}: bounds and ground level must be finite numbers, got {values}."
+                )
             if not (info.x_max_m > info.x_min_m and info.y_max_m > info.y_min_m):
                 raise ValueError(f"{path}, map {name!r}: bounds_m must have x_max > x_min and y_max > y_min, got {b}.")
             maps[name] = info
@@ -240,7 +263,9 @@ class CityNav:
     def __init__(self, root, raster_cache_bytes: int = 1 << 30):
         self.root = Path(root)
         if not self.root.is_dir():
-            raise FileNotFoundError(f"{self.root} is not a directory: expected a CityNav data root (citynav/, cityrefer/, rgbd/).")
+            raise FileNotFoundError(
+                f"{self.root} is not a directory: expected a CityNav data root (citynav/, cityrefer/, rgbd/)."
+            )
         self.maps = load_map_meta(self.root)
         self.raster_cache_bytes = raster_cache_bytes
         self._rasters: OrderedDict[tuple[str, str], np.ndarray | None] = OrderedDict()
@@ -252,13 +277,19 @@ class CityNav:
     def objects(self) -> dict[str, dict[int, CityObject]]:
         if self._objects is None:
             path = self.root / "cityrefer" / "objects.json"
-            raw = read_json(path, "CityRefer objects {map: {object_id: {name, object_type, position, dimension, contour, ...}}}")
+            raw = read_json(
+                path, "CityRefer objects {map: {object_id: {name, object_type, position, dimension, contour, ...}}}"
+            )
             objects: dict[str, dict[int, CityObject]] = {}
             if not isinstance(raw, dict):
-                raise ValueError(f"{path} must hold an object {{map: {{object_id: object}}}}, got {type(raw).__name__}.")
+                raise ValueError(
+                    f"{path} must hold an object {{map: {{object_id: object}}}}, got {type(raw).__name__}."
+                )
             for map_name, entries in raw.items():
                 if not isinstance(entries, dict):
-                    raise ValueError(f"{path}, map {map_name!r}: expected {{object_id: object}}, got {type(entries).__name__}.")
+                    raise ValueError(
+                        f"{path}, map {map_name!r}: expected {{object_id: object}}, got {type(entries).__name__}."
+                    )
                 objects[map_name] = {}
                 for object_id, obj in entries.items():
                     try:
@@ -273,7 +304,9 @@ class CityNav:
                             contour_m=tuple((float(p[0]), float(p[1])) for p in (obj.get("contour") or ())),
                         )
                     except (AttributeError, KeyError, TypeError, ValueError, IndexError) as error:
-                        raise ValueError(f"{path}, map {map_name!r}, object {object_id}: malformed ({error!r}).") from None
+                        raise ValueError(
+                            f"{path}, map {map_name!r}, object {object_id}: malformed ({error!r})."
+                        ) from None
             self._objects = objects
         return self._objects
 
@@ -333,12 +366,21 @@ class CityNav:
             except (KeyError, TypeError, ValueError, IndexError) as error:
                 reason = f"{type(error).__name__}: {error}"
                 if strict:
-                    raise ValueError(f"{path}, episode {index}: malformed ({reason}). Fix it, or load with strict=False to skip and count such episodes.") from None
+                    raise ValueError(
+                        f"{path}, episode {index}: malformed ({reason}). Fix it, or load with strict=False to skip "
+                        "and count such episodes."
+                    ) from None
                 skipped.append((index, reason))
                 continue
             episodes.append(episode)
         if skipped:
-            logger.warning("%s: skipped %d malformed episode(s) of %d; first: episode %d (%s)", path, len(skipped), len(records), *skipped[0])
+            logger.warning(
+                "%s: skipped %d malformed episode(s) of %d; first: episode %d (%s)",
+                path,
+                len(skipped),
+                len(records),
+                *skipped[0],
+            )
         return EpisodeSet(episodes, path, skipped)
 
     def _tier_index(self, split: str) -> dict[tuple, str]:
@@ -348,7 +390,13 @@ class CityNav:
             if path.is_file():
                 for record in read_json(path, f"the {split} {tier} episodes"):
                     try:
-                        index[(f"{record['area']}_block_{record['block']}", int(record["object_ids"][0]), int(record["ann_ids"][0]))] = tier
+                        index[
+                            (
+                                f"{record['area']}_block_{record['block']}",
+                                int(record["object_ids"][0]),
+                                int(record["ann_ids"][0]),
+                            )
+                        ] = tier
                     except (KeyError, TypeError, ValueError, IndexError):
                         continue  # malformed there too: reported when that file itself is loaded
         return index
@@ -356,7 +404,10 @@ class CityNav:
     def _episode(self, record: dict, split: str, tier: str | None) -> Episode:
         map_name = f"{record['area']}_block_{record['block']}"
         if map_name not in self.maps:
-            raise ValueError(f"map {map_name!r} has no metadata (bounds, ground level) in {PACKAGED_MAP_META} or {self.root / 'map_meta.json'}")
+            raise ValueError(
+                f"map {map_name!r} has no metadata (bounds, ground level) in {PACKAGED_MAP_META} or "
+                f"{self.root / 'map_meta.json'}"
+            )
         object_id, desc_id = int(record["object_ids"][0]), int(record["ann_ids"][0])
         trajectory = tuple(pose_from_record(p) for p in record["trajectory"])
         if not trajectory:
@@ -385,11 +436,26 @@ class CityNav:
         for name in processed.landmarks if processed else ():
             landmark = self.match_landmark(map_name, name)
             if landmark is None:
-                warnings.warn(f"Episode {map_name}:{object_id}:{desc_id}: landmark {name!r} matches no landmark of {map_name}.", stacklevel=3)
+                warnings.warn(
+                    f"Episode {map_name}:{object_id}:{desc_id}: landmark {name!r} matches no landmark of {map_name}.",
+                    stacklevel=3,
+                )
             elif landmark not in landmarks:
                 landmarks.append(landmark)
-        known = {"area", "block", "object_ids", "ann_ids", "descriptions", "trajectory", "marker_positions", "target_positions",
-                 "total_score", "dist_marker_to_target", "split", "dist_start_to_target"}
+        known = {
+            "area",
+            "block",
+            "object_ids",
+            "ann_ids",
+            "descriptions",
+            "trajectory",
+            "marker_positions",
+            "target_positions",
+            "total_score",
+            "dist_marker_to_target",
+            "split",
+            "dist_start_to_target",
+        }
         return Episode(
             map_name=map_name,
             object_id=object_id,
@@ -411,7 +477,9 @@ class CityNav:
         if not entries or not 0 <= desc_id < len(entries):
             return None
         entry = entries[desc_id]
-        return ProcessedDescription(str(entry.get("target") or ""), tuple(entry.get("landmarks") or ()), tuple(entry.get("surroundings") or ()))
+        return ProcessedDescription(
+            str(entry.get("target") or ""), tuple(entry.get("landmarks") or ()), tuple(entry.get("surroundings") or ())
+        )
 
     def episode(self, key: str, split: str | None = None) -> Episode:
         """Find an episode by ``"map:object:desc"`` in one split, or in every split present."""
@@ -421,14 +489,18 @@ class CityNav:
                 for episode in self.episodes(name):
                     if episode.id == wanted:
                         return episode
-        raise KeyError(f"No episode {key!r} in {'split ' + split if split else 'any split'} under {self.root / 'citynav'}.")
+        raise KeyError(
+            f"No episode {key!r} in {'split ' + split if split else 'any split'} under {self.root / 'citynav'}."
+        )
 
     # -- rasters -----------------------------------------------------------------------------------------------
     def rgb(self, map_name: str) -> np.ndarray:
         """The map's RGB orthophoto, ``(height, width, 3)`` uint8, north up."""
         image = self._raster(map_name, "png")
         if image is None:
-            raise FileNotFoundError(f"{self.root / 'rgbd' / (map_name + '.png')} not found: expected the RGB orthophoto of map {map_name}.")
+            raise FileNotFoundError(
+                f"{self.root / 'rgbd' / (map_name + '.png')} not found: expected the RGB orthophoto of map {map_name}."
+            )
         return image
 
     def scaled_rgb(self, map_name: str, frame: MapFrame) -> np.ndarray:

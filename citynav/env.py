@@ -30,7 +30,12 @@ class Action(IntEnum):
 def apply_action(pose: Pose, action: Action) -> Pose:
     """The pose after one action."""
     if action == Action.MOVE_FORWARD:
-        return Pose(pose.x_m + FORWARD_M * math.cos(pose.yaw_rad), pose.y_m + FORWARD_M * math.sin(pose.yaw_rad), pose.z_m, pose.yaw_rad)
+        return Pose(
+            pose.x_m + FORWARD_M * math.cos(pose.yaw_rad),
+            pose.y_m + FORWARD_M * math.sin(pose.yaw_rad),
+            pose.z_m,
+            pose.yaw_rad,
+        )
     if action == Action.TURN_LEFT:
         return Pose(pose.x_m, pose.y_m, pose.z_m, wrap_angle(pose.yaw_rad + TURN_RAD))
     if action == Action.TURN_RIGHT:

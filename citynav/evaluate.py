@@ -127,27 +127,42 @@ class HFPolicy:
         tokenizer.padding_side = "left"
 
     @staticmethod
-    def messages(query: Query) -> list[dict]:
-        system, user = query.prompt
+    def messages(prompt: list[dict]) -> list[dict]:
+        """``[system, user]`` text messages -> the chat template's content blocks, the image before the text."""
+        system, user = prompt
         return [
             {"role": "system", "content": [{"type": "text", "text": system["content"]}]},
             {"role": "user", "content": [{"type": "image"}, {"type": "text", "text": user["content"]}]},
         ]
 
-    def __call__(self, queries):
+    def complete(self, prompts: Sequence[list[dict]], images: Sequence, samples: int = 1, **sampling) -> list[str]:
+        """``samples`` completions of each ``[system, user]`` prompt with its PIL image (greedy by default; pass
+        ``do_sample=True, temperature=...`` to sample), grouped by prompt."""
         import torch
 
         completions = []
-        for start in range(0, len(queries), self.batch_size):
-            batch = queries[start : start + self.batch_size]
-            texts = [self.processor.apply_chat_template(self.messages(q), add_generation_prompt=True, tokenize=False) for q in batch]
-            inputs = self.processor(text=texts, images=[q.pil_image() for q in batch], padding=True, return_tensors="pt")
+        for start in range(0, len(prompts), self.batch_size):
+            texts = [
+                self.processor.apply_chat_template(self.messages(p), add_generation_prompt=True, tokenize=False)
+                for p in prompts[start : start + self.batch_size]
+            ]
+            inputs = self.processor(
+                text=texts, images=list(images[start : start + self.batch_size]), padding=True, return_tensors="pt"
+            )
             inputs = inputs.to(self.model.device)
             with torch.no_grad():
-                output = self.model.generate(**inputs, max_new_tokens=self.max_new_tokens, do_sample=False)
+                output = self.model.generate(
+                    **inputs,
+                    max_new_tokens=self.max_new_tokens,
+                    num_return_sequences=samples,
+                    **({"do_sample": False} | sampling),
+                )
             new_tokens = output[:, inputs["input_ids"].shape[1] :]
             completions.extend(self.processor.batch_decode(new_tokens, skip_special_tokens=True))
         return completions
+
+    def __call__(self, queries):
+        return self.complete([q.prompt for q in queries], [q.pil_image() for q in queries])
 
 
 class VLLMPolicy:
@@ -167,10 +182,18 @@ class VLLMPolicy:
         conversations = []
         for q in queries:
             system, user = q.prompt
-            conversations.append([
-                {"role": "system", "content": system["content"]},
-                {"role": "user", "content": [{"type": "image_pil", "image_pil": q.pil_image()}, {"type": "text", "text": user["content"]}]},
-            ])
+            conversations.append(
+                [
+                    {"role": "system", "content": system["content"]},
+                    {
+                        "role": "user",
+                        "content": [
+                            {"type": "image_pil", "image_pil": q.pil_image()},
+                            {"type": "text", "text": user["content"]},
+                        ],
+                    },
+                ]
+            )
         return [out.outputs[0].text for out in self.llm.chat(conversations, self.params)]
 
 
@@ -317,8 +340,12 @@ def evaluate(
     With ``out_dir``, each batch's per-episode records are appended as it finishes; results already in
     ``out_dir`` are refused before the first episode unless ``overwrite``.
     """
-    for name, value, low in (("queries", queries, 1), ("actions_per_query", actions_per_query, 1),
-                             ("batch_size", batch_size, 1), ("limit", limit, 1)):
+    for name, value, low in (
+        ("queries", queries, 1),
+        ("actions_per_query", actions_per_query, 1),
+        ("batch_size", batch_size, 1),
+        ("limit", limit, 1),
+    ):
         if value is not None and (not isinstance(value, int) or value < low):
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
     episodes = data.episodes(split, tier=tier).episodes[:limit]
@@ -341,7 +368,9 @@ def evaluate(
                     break
                 asked = []
                 for i in active:
-                    rendered = render_episode(data, batch[i], pose=envs[i].pose, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
+                    rendered = render_episode(
+                        data, batch[i], pose=envs[i].pose, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels
+                    )
                     col, row = rendered.frame.to_pixel(envs[i].pose.x_m, envs[i].pose.y_m)
                     prompt = navigation_prompt(batch[i].description, (float(col), float(row)))
                     asked.append(Query(batch[i], prompt, rendered.image, rendered.frame, k))
@@ -364,7 +393,9 @@ def evaluate(
         for state, env in zip(states, envs):
             measured = episode_metrics(env.trajectory, state.episode.target_m)
             if state.failure is not None:  # a failed episode is a failure, wherever the UAV happened to be
-                measured = EpisodeMetrics(measured.ne_m, False, measured.oracle_success, 0.0, measured.path_length_m, measured.shortest_m)
+                measured = EpisodeMetrics(
+                    measured.ne_m, False, measured.oracle_success, 0.0, measured.path_length_m, measured.shortest_m
+                )
             state.metrics = measured
             state.actions = len(env.actions)
             results.append(state)

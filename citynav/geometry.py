@@ -85,11 +85,15 @@ class MapFrame:
     # -- points ------------------------------------------------------------------------------------------------
     def to_pixel(self, x_m, y_m):
         """World metres -> ``(col, row)`` pixel coordinates (floats; arrays broadcast)."""
-        return (np.asarray(x_m) - self.x_min_m) / self.metres_per_pixel, (self.y_max_m - np.asarray(y_m)) / self.metres_per_pixel
+        return (np.asarray(x_m) - self.x_min_m) / self.metres_per_pixel, (
+            self.y_max_m - np.asarray(y_m)
+        ) / self.metres_per_pixel
 
     def to_world(self, col_px, row_px):
         """``(col, row)`` pixel coordinates -> world metres ``(x, y)``."""
-        return self.x_min_m + np.asarray(col_px) * self.metres_per_pixel, self.y_max_m - np.asarray(row_px) * self.metres_per_pixel
+        return self.x_min_m + np.asarray(col_px) * self.metres_per_pixel, self.y_max_m - np.asarray(
+            row_px
+        ) * self.metres_per_pixel
 
     def metres_to_pixels(self, length_m: float) -> float:
         return length_m / self.metres_per_pixel
@@ -127,7 +131,9 @@ def polygon_centroid(polygon) -> tuple[float, float]:
     area = cross.sum() / 2.0
     if abs(area) < 1e-9:
         return float(x.mean()), float(y.mean())
-    return float(((x + np.roll(x, -1)) * cross).sum() / (6 * area)), float(((y + np.roll(y, -1)) * cross).sum() / (6 * area))
+    return float(((x + np.roll(x, -1)) * cross).sum() / (6 * area)), float(
+        ((y + np.roll(y, -1)) * cross).sum() / (6 * area)
+    )
 
 
 def box_from_centre(x, y, dx, dy) -> list[float]:

@@ -88,7 +88,11 @@ def metrics_table(results: dict[str, dict], title: str = "Method") -> str:
         cells = []
         for split in splits:
             agg = row.get(split)
-            cells += ["-"] * 4 if agg is None else [f"{agg['NE']:.2f}", f"{agg['SR']:.2f}", f"{agg['OSR']:.2f}", f"{agg['SPL']:.2f}"]
+            cells += (
+                ["-"] * 4
+                if agg is None
+                else [f"{agg['NE']:.2f}", f"{agg['SR']:.2f}", f"{agg['OSR']:.2f}", f"{agg['SPL']:.2f}"]
+            )
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

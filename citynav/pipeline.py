@@ -15,7 +15,6 @@ from datasets import load_from_disk
 
 from .build import build_dataset
 from .data import CityNav
-from .report import PIPELINE_ONLY_NOTE
 from .synth import synthesize
 
 
@@ -31,7 +30,9 @@ class CityNavDataArguments:
         metres_per_pixel (`float` or `None`): Render at least this coarse.
     """
 
-    citynav_root: str | None = field(default=None, metadata={"help": "CityNav data root; None: synthesise a mini-CityNav."})
+    citynav_root: str | None = field(
+        default=None, metadata={"help": "CityNav data root; None: synthesise a mini-CityNav."}
+    )
     synth_maps: int = field(default=2, metadata={"help": "Synthetic maps (the last one is 'unseen')."})
     synth_episodes: int = field(default=40, metadata={"help": "Synthetic episodes per map."})
     synth_size_m: float = field(default=100.0, metadata={"help": "Side of each synthetic map in metres."})
@@ -52,11 +53,14 @@ class CityNavTrainingArguments(CityNavDataArguments):
 
     train_split: str = field(default="train_seen", metadata={"help": "Split to train on."})
     train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
-    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
+    tiny_max_image_tokens: int = field(
+        default=64, metadata={"help": "Visual tokens per image of the tiny default model."}
+    )
 
 
 def data_root(args: CityNavDataArguments, output_dir: str) -> Path:
-    """The data root to use: the given one, or a synthetic city made once (by the main process) under ``output_dir``."""
+    """The data root to use: the given one, or a synthetic city made once (by the main process) under
+    ``output_dir``."""
     if args.citynav_root is not None:
         root = Path(args.citynav_root)
         if not root.is_dir():
@@ -66,12 +70,19 @@ def data_root(args: CityNavDataArguments, output_dir: str) -> Path:
     state = PartialState()
     with state.main_process_first():
         if state.is_main_process and not (root / "map_meta.json").exists():
-            synthesize(root, seed=args.synth_seed, num_maps=args.synth_maps, episodes_per_map=args.synth_episodes,
-                       size_m=args.synth_size_m)
+            synthesize(
+                root,
+                seed=args.synth_seed,
+                num_maps=args.synth_maps,
+                episodes_per_map=args.synth_episodes,
+                size_m=args.synth_size_m,
+            )
     return root
 
 
-def cached_dataset(args: CityNavDataArguments, root: Path, output_dir: str, split: str, task: str, limit: int | None = None):
+def cached_dataset(
+    args: CityNavDataArguments, root: Path, output_dir: str, split: str, task: str, limit: int | None = None
+):
     """Build a split's GRPO/SFT dataset once (main process), save it under ``output_dir/data``, load it everywhere."""
     scale = f"px{args.max_pixels}" + (f"-mpp{args.metres_per_pixel}" if args.metres_per_pixel else "")
     name = f"{task}_{split}_{scale}" + (f"_n{limit}" if limit else "")
@@ -79,13 +90,20 @@ def cached_dataset(args: CityNavDataArguments, root: Path, output_dir: str, spli
     state = PartialState()
     with state.main_process_first():
         if state.is_main_process and not (path / "dataset_info.json").exists():
-            build_dataset(CityNav(root), split, task=task, metres_per_pixel=args.metres_per_pixel,
-                          max_pixels=args.max_pixels, limit=limit).save_to_disk(str(path))
+            build_dataset(
+                CityNav(root),
+                split,
+                task=task,
+                metres_per_pixel=args.metres_per_pixel,
+                max_pixels=args.max_pixels,
+                limit=limit,
+            ).save_to_disk(str(path))
     return load_from_disk(str(path))
 
 
 def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
-    """``(model, processor, is_tiny)``: the model of ``model_args``, or the offline tiny Qwen2.5-VL when none is given."""
+    """``(model, processor, is_tiny)``: the model of ``model_args``, or the offline tiny Qwen2.5-VL when none is
+    given."""
     from transformers import AutoModelForImageTextToText, AutoProcessor
 
     if model_args.model_name_or_path is None:
@@ -105,19 +123,151 @@ def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
     return model, processor, False
 
 
+def warm_start_tiny(
+    script_args: CityNavTrainingArguments,
+    root: Path,
+    output_dir: str,
+    model,
+    processor,
+    *,
+    steps: int,
+    learning_rate: float,
+    seed: int = 0,
+):
+    """``(model, processor)``: the tiny model after a short SFT on the synthetic city's SFT set, so the embedded
+    default's GRPO starts from a policy that writes the answer format and its rewards differ within groups.
+
+    Cached beside the tiny model, keyed by what decides the result (the tiny model, the city, the image budget,
+    the SFT settings): later runs load it in a second. Main process first, like every shared file here.
+    """
+    import hashlib
+    import json
+    import shutil
+
+    from transformers import AutoModelForImageTextToText, AutoProcessor
+    from trl import SFTConfig, SFTTrainer
+
+    from trl_curriculum.offline import TINY_VL_CACHE
+
+    settings = [model.name_or_path, args_key(script_args), steps, learning_rate, seed]
+    key = hashlib.sha256(json.dumps(settings, default=str).encode()).hexdigest()[:16]
+    path = Path(TINY_VL_CACHE) / f"tiny-qwen2.5-vl-sft-{key}"
+    state = PartialState()
+    with state.main_process_first():
+        if state.is_main_process and not (path / "config.json").exists():
+            dataset = cached_dataset(
+                script_args, root, output_dir, script_args.train_split, "sft", script_args.train_limit
+            )
+            work = Path(output_dir) / "warm_start"
+            config = SFTConfig(
+                output_dir=str(work),
+                max_steps=steps,
+                learning_rate=learning_rate,
+                seed=seed,
+                per_device_train_batch_size=8,
+                lr_scheduler_type="cosine",
+                warmup_steps=0.05,
+                logging_steps=max(steps // 5, 1),
+                save_strategy="no",
+                report_to="none",
+                use_cpu=True,
+                bf16=False,
+                max_length=None,
+                disable_tqdm=True,
+            )
+            trainer = SFTTrainer(model=model, args=config, train_dataset=dataset, processing_class=processor)
+            print(
+                f"Warm start: {steps} SFT steps of the tiny model on {len(dataset)} synthetic CityNav answers "
+                f"(cached in {path} for later runs)"
+            )
+            trainer.train()
+            losses = [h["loss"] for h in trainer.state.log_history if "loss" in h]
+            print(f"Warm start: SFT loss {losses[0]:.3f} -> {losses[-1]:.3f}")
+            partial = path.with_name(path.name + ".partial")
+            trainer.model.save_pretrained(partial)
+            processor.save_pretrained(partial)
+            shutil.rmtree(path, ignore_errors=True)
+            partial.rename(path)
+            shutil.rmtree(work, ignore_errors=True)
+    return AutoModelForImageTextToText.from_pretrained(path), AutoProcessor.from_pretrained(path)
+
+
+def args_key(args: CityNavDataArguments) -> dict:
+    """The data settings that decide what a synthetic city and its images look like."""
+    fields = (
+        "citynav_root",
+        "synth_maps",
+        "synth_episodes",
+        "synth_size_m",
+        "synth_seed",
+        "max_pixels",
+        "metres_per_pixel",
+        "train_split",
+        "train_limit",
+    )
+    return {name: getattr(args, name, None) for name in fields}
+
+
 def training_inputs(script_args: CityNavTrainingArguments, model_args, output_dir: str, task: str):
     """``(data root, training dataset, model, processor, is_tiny)`` for a ``task`` ("grpo" or "sft") recipe."""
     root = data_root(script_args, output_dir)
     dataset = cached_dataset(script_args, root, output_dir, script_args.train_split, task, script_args.train_limit)
     model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
-    if tiny:
-        print(PIPELINE_ONLY_NOTE)
     return root, dataset, model, processor, tiny
 
 
-def evaluate_splits(model, processor, root: Path, splits, out_dir, *, limit=None, queries=2, max_actions=75,
-                    max_new_tokens=512, batch_size=8, max_pixels=1024 * 1024, metres_per_pixel=None,
-                    overwrite=False):
+def evaluate_baselines(
+    root: Path,
+    names,
+    splits,
+    out_dir,
+    *,
+    limit=None,
+    queries=2,
+    max_actions=75,
+    max_pixels=1024 * 1024,
+    metres_per_pixel=None,
+    overwrite=False,
+):
+    """The baselines' closed loop on the same splits and episodes as the model's, each in ``out_dir/<name>``."""
+    from .evaluate import BASELINES, evaluate
+
+    data = CityNav(root)
+    return [
+        evaluate(
+            data,
+            split,
+            BASELINES[name](),
+            queries=queries,
+            actions_per_query=max_actions,
+            limit=limit,
+            max_pixels=max_pixels,
+            metres_per_pixel=metres_per_pixel,
+            out_dir=Path(out_dir) / name,
+            overwrite=overwrite,
+        )
+        for name in names
+        for split in splits
+        if data.episode_path(split).is_file()
+    ]
+
+
+def evaluate_splits(
+    model,
+    processor,
+    root: Path,
+    splits,
+    out_dir,
+    *,
+    limit=None,
+    queries=2,
+    max_actions=75,
+    max_new_tokens=512,
+    batch_size=8,
+    max_pixels=1024 * 1024,
+    metres_per_pixel=None,
+    overwrite=False,
+):
     """Closed-loop evaluation of a model on each split (skipping splits the data root does not have)."""
     from .evaluate import HFPolicy, evaluate
 
@@ -128,7 +278,60 @@ def evaluate_splits(model, processor, root: Path, splits, out_dir, *, limit=None
         if not data.episode_path(split).is_file():
             print(f"No {split} episodes under {root}: skipped.")
             continue
-        evaluations.append(evaluate(data, split, policy, queries=queries, actions_per_query=max_actions, limit=limit,
-                                    batch_size=batch_size, max_pixels=max_pixels, metres_per_pixel=metres_per_pixel,
-                                    out_dir=out_dir, overwrite=overwrite))
+        evaluations.append(
+            evaluate(
+                data,
+                split,
+                policy,
+                queries=queries,
+                actions_per_query=max_actions,
+                limit=limit,
+                batch_size=batch_size,
+                max_pixels=max_pixels,
+                metres_per_pixel=metres_per_pixel,
+                out_dir=out_dir,
+                overwrite=overwrite,
+            )
+        )
     return evaluations
+
+
+def reward_probe(
+    model,
+    processor,
+    dataset,
+    reward_funcs,
+    reward_weights,
+    *,
+    rows: int,
+    samples: int,
+    max_new_tokens: int,
+    temperature: float,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Mean total reward (and each component) of ``samples`` sampled completions on the first ``rows`` rows:
+    the same prompts before and after training, so a curriculum that moves to harder prompts cannot hide or fake
+    learning the way the training reward of the prompts it draws can."""
+    import torch
+
+    from .evaluate import HFPolicy
+
+    probe = dataset.select(range(min(rows, len(dataset))))
+    policy = HFPolicy(model, processor, max_new_tokens=max_new_tokens, batch_size=8)
+    torch.manual_seed(seed)
+    was_training = model.training
+    model.eval()
+    try:
+        completions = policy.complete(
+            probe["prompt"], probe["image"], samples=samples, do_sample=True, temperature=temperature
+        )
+    finally:
+        model.train(was_training)
+    columns = {name: [value for value in probe[name] for _ in range(samples)] for name in probe.column_names}
+    out, total = {}, 0.0
+    for func, weight in zip(reward_funcs, reward_weights):
+        values = [v for v in func(completions, **columns) if v is not None]
+        out[func.__name__] = sum(values) / max(len(values), 1)
+        total += weight * out[func.__name__]
+    out["reward"] = total
+    return out

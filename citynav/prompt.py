@@ -6,9 +6,7 @@ dataset's ``image`` column, so the stored prompt stays plain text messages.
 
 from __future__ import annotations
 
-SYSTEM_MESSAGE = (
-    "You are an intelligent autonomous aerial vehicle (UAV) capable of real-world navigation and visual target localization."
-)
+SYSTEM_MESSAGE = "You are an intelligent autonomous aerial vehicle (UAV) capable of real-world navigation and visual target localization."
 
 USER_TEMPLATE = """Mission Objective:
 Your mission is to locate a specific target described in natural language instructions.
@@ -55,4 +53,10 @@ def tokenizer_corpus() -> list[str]:
 
     words = list(CAR_COLOURS) + list(ROOF_COLOURS) + COMPASS + PLACE_NAMES + ROAD_NAMES + PARK_NAMES
     answer = '<think>The target is the white car. {"landmark_bbox": [12, 34, 56, 78]}</think>\n<answer>{"target_location": [90, 12]}</answer>'
-    return [SYSTEM_MESSAGE, USER_TEMPLATE, answer, " ".join(words), "0123456789 [], : car building parked near along"] * 4
+    return [
+        SYSTEM_MESSAGE,
+        USER_TEMPLATE,
+        answer,
+        " ".join(words),
+        "0123456789 [], : car building parked near along",
+    ] * 4

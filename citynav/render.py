@@ -43,7 +43,9 @@ class RenderedMap:
 
     def png_bytes(self, compression: int = 1) -> bytes:
         """PNG-encoded image. Level 1 is ~10x faster than PIL's default on orthophoto noise, ~15% larger."""
-        ok, encoded = cv2.imencode(".png", cv2.cvtColor(self.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, compression])
+        ok, encoded = cv2.imencode(
+            ".png", cv2.cvtColor(self.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, compression]
+        )
         if not ok:
             raise ValueError(f"Could not PNG-encode a map image of shape {self.image.shape}.")
         return encoded.tobytes()
@@ -102,7 +104,16 @@ def render_map(
         for landmark in landmarks:
             points = out_frame.polygon_to_pixels(landmark.polygon_m)
             col, row = points.mean(axis=0)
-            cv2.putText(image, landmark.name, (int(col), int(row)), cv2.FONT_HERSHEY_SIMPLEX, scale, RED, max(1, int(scale * 2)), cv2.LINE_AA)
+            cv2.putText(
+                image,
+                landmark.name,
+                (int(col), int(row)),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                scale,
+                RED,
+                max(1, int(scale * 2)),
+                cv2.LINE_AA,
+            )
 
     # the start first, so the current position stays visible when the UAV has not moved yet
     if start is not None:
@@ -110,13 +121,17 @@ def render_map(
         cv2.fillPoly(image, [_star((col, row), out_frame.metres_to_pixels(STAR_RADIUS_M))], YELLOW)
     if pose is not None:
         half_side_m = max(pose.z_m - ground_level_m, 1.0)
-        fov = np.round(out_frame.polygon_to_pixels(rotated_square(pose.x_m, pose.y_m, half_side_m, pose.yaw_rad))).astype(np.int32)
+        fov = np.round(
+            out_frame.polygon_to_pixels(rotated_square(pose.x_m, pose.y_m, half_side_m, pose.yaw_rad))
+        ).astype(np.int32)
         cv2.polylines(image, [fov], True, YELLOW, _px(out_frame, FOV_LINE_M))
         col, row = out_frame.to_pixel(pose.x_m, pose.y_m)
         hx, hy = heading_vector_px(pose.yaw_rad)
         length = out_frame.metres_to_pixels(ARROW_LENGTH_M)
         tip = (int(round(col + hx * length)), int(round(row + hy * length)))
-        cv2.arrowedLine(image, (int(round(col)), int(round(row))), tip, GREEN, _px(out_frame, ARROW_THICKNESS_M), tipLength=0.3)
+        cv2.arrowedLine(
+            image, (int(round(col)), int(round(row))), tip, GREEN, _px(out_frame, ARROW_THICKNESS_M), tipLength=0.3
+        )
         cv2.fillPoly(image, [_star((col, row), out_frame.metres_to_pixels(STAR_RADIUS_M))], GREEN)
     return RenderedMap(image=image, frame=out_frame)
 

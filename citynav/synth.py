@@ -57,14 +57,38 @@ CAR_COLOURS = {
     "yellow": (222, 190, 40),
 }
 ROAD_NAMES = [
-    "Mill Road", "Wellington Road", "Station Road", "Church Lane", "High Street", "Park Avenue",
-    "Victoria Street", "Queen's Road", "Bridge Street", "King Street", "Chapel Road", "Market Street",
+    "Mill Road",
+    "Wellington Road",
+    "Station Road",
+    "Church Lane",
+    "High Street",
+    "Park Avenue",
+    "Victoria Street",
+    "Queen's Road",
+    "Bridge Street",
+    "King Street",
+    "Chapel Road",
+    "Market Street",
 ]
 PLACE_NAMES = [
-    "St Mary's Church", "S & G Cycles", "Merton Hall", "The Red Lion", "Wellington Library",
-    "St Teresa's Catholic Church", "Oak Tree Surgery", "The Old Mill", "Grange Primary School", "Corn Exchange",
-    "Riverside Bakery", "Harbour Pharmacy", "Elm Street Garage", "Kings Arms Hotel", "Baptist Chapel",
-    "Central Post Office", "Fire Station", "Green Dragon Inn",
+    "St Mary's Church",
+    "S & G Cycles",
+    "Merton Hall",
+    "The Red Lion",
+    "Wellington Library",
+    "St Teresa's Catholic Church",
+    "Oak Tree Surgery",
+    "The Old Mill",
+    "Grange Primary School",
+    "Corn Exchange",
+    "Riverside Bakery",
+    "Harbour Pharmacy",
+    "Elm Street Garage",
+    "Kings Arms Hotel",
+    "Baptist Chapel",
+    "Central Post Office",
+    "Fire Station",
+    "Green Dragon Inn",
 ]
 PARK_NAMES = ["Victoria Park", "Jubilee Gardens", "Christ's Pieces", "Parker's Piece", "Midsummer Common"]
 
@@ -107,7 +131,7 @@ def _l_shape(x1, y1, x2, y2, rng) -> np.ndarray:
     notch = [(cx, cy + sy * cut_h), (cx + sx * cut_w, cy + sy * cut_h), (cx + sx * cut_w, cy)]
     if corner in (1, 3):
         notch = notch[::-1]
-    poly = pts[:corner] + notch + pts[corner + 1:]
+    poly = pts[:corner] + notch + pts[corner + 1 :]
     return np.array(poly, dtype=np.float64)
 
 
@@ -199,7 +223,9 @@ class CityGenerator:
                     kind = "rectangular"
                     poly = _rect(cx, cy, w, h, rng.uniform(-0.06, 0.06))
                 colour = str(rng.choice(list(ROOF_COLOURS)))
-                self._add(object_type="building", polygon=poly, height_m=float(rng.uniform(6, 28)), colour=colour, shape=kind)
+                self._add(
+                    object_type="building", polygon=poly, height_m=float(rng.uniform(6, 28)), colour=colour, shape=kind
+                )
 
     def _fill_parking(self, x1, y1, x2, y2) -> None:
         rng = self.rng
@@ -210,8 +236,13 @@ class CityGenerator:
             for stall_x in np.arange(x1 + 2 + stall_w / 2, x2 - 2, stall_w):
                 if rng.random() < 0.55:
                     colour = str(rng.choice(list(CAR_COLOURS), p=[0.3, 0.2, 0.12, 0.12, 0.2, 0.06]))
-                    self._add(object_type="car", polygon=_rect(stall_x, row_y, 1.8, 4.5, rng.uniform(-0.05, 0.05)),
-                              height_m=1.5, colour=colour, heading_rad=math.pi / 2)
+                    self._add(
+                        object_type="car",
+                        polygon=_rect(stall_x, row_y, 1.8, 4.5, rng.uniform(-0.05, 0.05)),
+                        height_m=1.5,
+                        colour=colour,
+                        heading_rad=math.pi / 2,
+                    )
 
     def _fill_park(self, x1, y1, x2, y2) -> None:
         poly = _rect((x1 + x2) / 2, (y1 + y2) / 2, x2 - x1, y2 - y1)
@@ -220,7 +251,9 @@ class CityGenerator:
 
     def _plant_trees(self, x1, y1, x2, y2, count) -> None:
         for _ in range(count):
-            self.trees.append((float(self.rng.uniform(x1, x2)), float(self.rng.uniform(y1, y2)), float(self.rng.uniform(2.0, 4.5))))
+            self.trees.append(
+                (float(self.rng.uniform(x1, x2)), float(self.rng.uniform(y1, y2)), float(self.rng.uniform(2.0, 4.5)))
+            )
 
     def _park_cars_along_roads(self) -> None:
         rng, size = self.rng, self.size_m
@@ -230,15 +263,22 @@ class CityGenerator:
                     if rng.random() < 0.22:
                         x = self.x_min + pos + side * (width / 2 - SIDEWALK_M - 1.1)
                         colour = str(rng.choice(list(CAR_COLOURS)))
-                        self._add(object_type="car", polygon=_rect(x, self.y_min + y, 1.8, 4.5), height_m=1.5, colour=colour,
-                                  heading_rad=math.pi / 2)
+                        self._add(
+                            object_type="car",
+                            polygon=_rect(x, self.y_min + y, 1.8, 4.5),
+                            height_m=1.5,
+                            colour=colour,
+                            heading_rad=math.pi / 2,
+                        )
         for pos, width in self._roads_y:
             for side in (-1, 1):
                 for x in np.arange(6, size - 6, 7.5):
                     if rng.random() < 0.22:
                         y = self.y_min + pos + side * (width / 2 - SIDEWALK_M - 1.1)
                         colour = str(rng.choice(list(CAR_COLOURS)))
-                        self._add(object_type="car", polygon=_rect(self.x_min + x, y, 4.5, 1.8), height_m=1.5, colour=colour)
+                        self._add(
+                            object_type="car", polygon=_rect(self.x_min + x, y, 4.5, 1.8), height_m=1.5, colour=colour
+                        )
 
     def _name_landmarks(self) -> None:
         rng = self.rng
@@ -273,7 +313,9 @@ class CityGenerator:
         def fill(poly, colour):
             cv2.fillPoly(rgb, px(poly), tuple(float(c) for c in colour))
 
-        by_type = {t: [o for o in self.objects if o.object_type == t] for t in ("park", "parking", "road", "building", "car")}
+        by_type = {
+            t: [o for o in self.objects if o.object_type == t] for t in ("park", "parking", "road", "building", "car")
+        }
         for park in by_type["park"]:
             fill(park.polygon, (78, 128, 60))
         for lot in by_type["parking"]:
@@ -330,7 +372,9 @@ COMPASS = ["east", "north-east", "north", "north-west", "west", "south-west", "s
 
 def _outline_distance(point, polygon) -> float:
     """Distance (metres) from a point to a polygon's outline; 0 inside."""
-    signed = cv2.pointPolygonTest(np.asarray(polygon, dtype=np.float32).reshape(-1, 1, 2), (float(point[0]), float(point[1])), True)
+    signed = cv2.pointPolygonTest(
+        np.asarray(polygon, dtype=np.float32).reshape(-1, 1, 2), (float(point[0]), float(point[1])), True
+    )
     return max(0.0, -float(signed))
 
 
@@ -389,14 +433,22 @@ def describe(city: CityGenerator, target: SynthObject, rng: np.random.Generator)
     description = ", ".join(parts)
     description = description[0].upper() + description[1:] + "."
 
-    same = [o for o in city.objects if o.object_type == target.object_type and o.colour == target.colour and o is not target]
+    same = [
+        o
+        for o in city.objects
+        if o.object_type == target.object_type and o.colour == target.colour and o is not target
+    ]
     distractors = sum(1 for o in same if np.hypot(*(np.array(o.centre) - centre)) <= DISTRACTOR_RADIUS_M)
     return DescribedTarget(
         description=description,
         target_phrase=phrase,
         landmarks=landmarks,
         surroundings=surroundings,
-        factors={"distractors_near": int(distractors), "relations": len(parts), "landmark_distance_m": round(anchor_distance, 2)},
+        factors={
+            "distractors_near": int(distractors),
+            "relations": len(parts),
+            "landmark_distance_m": round(anchor_distance, 2),
+        },
     )
 
 
@@ -426,8 +478,17 @@ def _episode_record(city: CityGenerator, target: SynthObject, described: Describ
     steps = max(1, int(start_distance // 5.0))
     heading = math.atan2(ty - sy, tx - sx)
     dx, dy = math.cos(heading), math.sin(heading)
-    trajectory = [[round(sx + (tx - sx) * k / steps, 3), round(sy + (ty - sy) * k / steps, 3), round(z, 3), round(dx, 6), round(dy, 6), 0.0]
-                  for k in range(steps + 1)]
+    trajectory = [
+        [
+            round(sx + (tx - sx) * k / steps, 3),
+            round(sy + (ty - sy) * k / steps, 3),
+            round(z, 3),
+            round(dx, 6),
+            round(dy, 6),
+            0.0,
+        ]
+        for k in range(steps + 1)
+    ]
     start_yaw = rng.uniform(-math.pi, math.pi)
     trajectory[0][3:5] = [round(math.cos(start_yaw), 6), round(math.sin(start_yaw), 6)]
     target_z = city.ground_level_m + target.height_m / 2
@@ -456,7 +517,9 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
     Deterministic: the same arguments give byte-identical files.
     """
     if num_maps < 1 or episodes_per_map < 1:
-        raise ValueError(f"Need at least one map and one episode per map, got {num_maps} maps x {episodes_per_map} episodes.")
+        raise ValueError(
+            f"Need at least one map and one episode per map, got {num_maps} maps x {episodes_per_map} episodes."
+        )
     if size_m < 60:
         raise ValueError(f"size_m must be at least 60 m to hold roads and blocks, got {size_m}.")
     root = Path(out_dir)
@@ -472,7 +535,9 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
         cv2.imwrite(str(root / "rgbd" / f"{city.name}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
         cv2.imwrite(str(root / "rgbd" / f"{city.name}.tif"), heights)
         # half cars, half buildings: cars are far more numerous, but both kinds are CityNav targets
-        candidates = {kind: [o for o in city.objects if o.object_type == kind and not o.name] for kind in ("car", "building")}
+        candidates = {
+            kind: [o for o in city.objects if o.object_type == kind and not o.name] for kind in ("car", "building")
+        }
         candidates = {kind: objs for kind, objs in candidates.items() if objs}
         records, processed = [], {}
         for _ in range(episodes_per_map * 3):
@@ -486,7 +551,11 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
             desc_id = len(target.descriptions)
             target.descriptions.append(described.description)
             processed.setdefault(str(target.id), []).append(
-                {"target": described.target_phrase, "landmarks": described.landmarks, "surroundings": described.surroundings}
+                {
+                    "target": described.target_phrase,
+                    "landmarks": described.landmarks,
+                    "surroundings": described.surroundings,
+                }
             )
             records.append(_episode_record(city, target, described, desc_id, rng))
         objects_json[city.name] = {
@@ -495,8 +564,16 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
                 "id": o.id,
                 "name": o.name,
                 "object_type": o.object_type,
-                "position": [round(o.centre[0], 3), round(o.centre[1], 3), round(city.ground_level_m + o.height_m / 2, 3)],
-                "dimension": [round(float(np.ptp(o.polygon[:, 0])), 3), round(float(np.ptp(o.polygon[:, 1])), 3), round(o.height_m, 3)],
+                "position": [
+                    round(o.centre[0], 3),
+                    round(o.centre[1], 3),
+                    round(city.ground_level_m + o.height_m / 2, 3),
+                ],
+                "dimension": [
+                    round(float(np.ptp(o.polygon[:, 0])), 3),
+                    round(float(np.ptp(o.polygon[:, 1])), 3),
+                    round(o.height_m, 3),
+                ],
                 "descriptions": o.descriptions,
                 "contour": city.osm_contour(o) if o.name else [],
                 "colour": o.colour,
@@ -504,11 +581,18 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
             for o in city.objects
         }
         if not records:
-            raise ValueError(f"Map {city.name} ({size_m:.0f} m) came out with nothing to describe; use a larger --size-m.")
+            raise ValueError(
+                f"Map {city.name} ({size_m:.0f} m) came out with nothing to describe; use a larger --size-m."
+            )
         processed_json[city.name] = processed
         meta[city.name] = {
             "ground_level_m": city.ground_level_m,
-            "bounds_m": {"x_min": city.x_min, "y_min": city.y_min, "x_max": city.x_min + size_m, "y_max": city.y_min + size_m},
+            "bounds_m": {
+                "x_min": city.x_min,
+                "y_min": city.y_min,
+                "x_max": city.x_min + size_m,
+                "y_max": city.y_min + size_m,
+            },
         }
         unseen = num_maps > 1 and map_index == num_maps - 1
         first, second = ("val_unseen", "test_unseen") if unseen else ("train_seen", "val_seen")
@@ -525,7 +609,9 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
         low, high = np.quantile(scores, [1 / 3, 2 / 3])
         tiers = {"easy": scores <= low, "medium": (scores > low) & (scores <= high), "hard": scores > high}
         for tier, chosen in tiers.items():
-            _write_json(root / "citynav" / f"citynav_{split}_{tier}.json", [r for r, keep in zip(records, chosen) if keep])
+            _write_json(
+                root / "citynav" / f"citynav_{split}_{tier}.json", [r for r, keep in zip(records, chosen) if keep]
+            )
     _write_json(root / "cityrefer" / "objects.json", objects_json)
     _write_json(root / "cityrefer" / "processed_descriptions.json", processed_json)
     _write_json(root / "map_meta.json", {"source": f"citynav synth --seed {seed}", "maps": meta})

@@ -38,14 +38,26 @@ def main():
 
         row = build_dataset(data, "train_seen", max_pixels=448 * 448, limit=4)[3]
         model, processor, _ = tiny_vl(tokenizer_corpus(), cache_dir=tmp + "/model", max_image_tokens=256)
-        heat = DifficultyEstimator(model.eval(), processor).heatmaps([row["prompt"]], [row["image"]], [row["target_phrase"]])[0]
+        heat = DifficultyEstimator(model.eval(), processor).heatmaps(
+            [row["prompt"]], [row["image"]], [row["target_phrase"]]
+        )[0]
         mask = mask_from(row["target_polygon_px"], row["image"].size)
-        cv2.imwrite(str(OUT / "attention_overlay.png"), cv2.cvtColor(overlay(row["image"], heat.values, mask), cv2.COLOR_RGB2BGR))
+        cv2.imwrite(
+            str(OUT / "attention_overlay.png"),
+            cv2.cvtColor(overlay(row["image"], heat.values, mask), cv2.COLOR_RGB2BGR),
+        )
 
         scores = [e.extra["synth_difficulty"]["score"] for e in data.episodes("train_seen")]
-        plot_difficulty_distribution(scores, OUT / "difficulty_distribution.png", title="Synthetic difficulty (train_seen)")
-        plot_sampling_drift(scale_difficulties(np.array(scores), "rank"), scheduled_mus(2000, 0.0), 0.3, OUT / "sampling_drift.png",
-                            title="SA-GCS sampling over 2,000 steps (mu0 0, sigma 0.3)")
+        plot_difficulty_distribution(
+            scores, OUT / "difficulty_distribution.png", title="Synthetic difficulty (train_seen)"
+        )
+        plot_sampling_drift(
+            scale_difficulties(np.array(scores), "rank"),
+            scheduled_mus(2000, 0.0),
+            0.3,
+            OUT / "sampling_drift.png",
+            title="SA-GCS sampling over 2,000 steps (mu0 0, sigma 0.3)",
+        )
     print(f"Wrote figures to {OUT}")
 
 

@@ -26,14 +26,20 @@ class EvalCityNavArguments(CityNavDataArguments):
 
     output_dir: str = field(default="outputs/eval-citynav", metadata={"help": "Where results and the report go."})
     overwrite: bool = field(default=False, metadata={"help": "Replace results already in output_dir."})
-    policy: str | None = field(default=None, metadata={"help": "A baseline instead of a model.", "choices": sorted(BASELINES)})
-    splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"], metadata={"help": "Splits to evaluate."})
+    policy: str | None = field(
+        default=None, metadata={"help": "A baseline instead of a model.", "choices": sorted(BASELINES)}
+    )
+    splits: list[str] = field(
+        default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"], metadata={"help": "Splits to evaluate."}
+    )
     limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
     queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
     max_new_tokens: int = field(default=512, metadata={"help": "Completion budget of each query (training: 512)."})
     batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
-    tiny_max_image_tokens: int = field(default=64, metadata={"help": "Visual tokens per image of the tiny default model."})
+    tiny_max_image_tokens: int = field(
+        default=64, metadata={"help": "Visual tokens per image of the tiny default model."}
+    )
 
 
 def main(args, model_args):
@@ -45,18 +51,41 @@ def main(args, model_args):
     if args.policy is not None:
         data = CityNav(root)
         policy = BASELINES[args.policy]()
-        evaluations = [evaluate(data, split, policy, queries=args.queries, actions_per_query=args.max_actions, limit=args.limit,
-                                max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel, out_dir=out,
-                                overwrite=args.overwrite)
-                       for split in args.splits if data.episode_path(split).is_file()]
+        evaluations = [
+            evaluate(
+                data,
+                split,
+                policy,
+                queries=args.queries,
+                actions_per_query=args.max_actions,
+                limit=args.limit,
+                max_pixels=args.max_pixels,
+                metres_per_pixel=args.metres_per_pixel,
+                out_dir=out,
+                overwrite=args.overwrite,
+            )
+            for split in args.splits
+            if data.episode_path(split).is_file()
+        ]
         title = f"baseline: {args.policy}"
     else:
         model, processor, tiny = load_vision_model(model_args, args.tiny_max_image_tokens)
         note = PIPELINE_ONLY_NOTE if tiny else None
-        evaluations = evaluate_splits(model, processor, root, args.splits, out, limit=args.limit, queries=args.queries,
-                                      max_actions=args.max_actions, max_new_tokens=args.max_new_tokens,
-                                      batch_size=args.batch_size, max_pixels=args.max_pixels, metres_per_pixel=args.metres_per_pixel,
-                                      overwrite=args.overwrite)
+        evaluations = evaluate_splits(
+            model,
+            processor,
+            root,
+            args.splits,
+            out,
+            limit=args.limit,
+            queries=args.queries,
+            max_actions=args.max_actions,
+            max_new_tokens=args.max_new_tokens,
+            batch_size=args.batch_size,
+            max_pixels=args.max_pixels,
+            metres_per_pixel=args.metres_per_pixel,
+            overwrite=args.overwrite,
+        )
         title = model_args.model_name_or_path or "tiny default model"
     report = write_report(out / "report", [], evaluations, title=title, note=note)
     print((report / "metrics.md").read_text())

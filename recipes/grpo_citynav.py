@@ -17,11 +17,19 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from accelerate import PartialState
 from embedded_default import with_embedded_default
 from trl import ModelConfig, TrlParser, get_peft_config
 
-from citynav.pipeline import CityNavTrainingArguments, evaluate_splits, training_inputs
-from citynav.report import PIPELINE_ONLY_NOTE, write_report
+from citynav.pipeline import (
+    CityNavTrainingArguments,
+    evaluate_baselines,
+    evaluate_splits,
+    reward_probe,
+    training_inputs,
+    warm_start_tiny,
+)
+from citynav.report import PIPELINE_ONLY_NOTE, WARM_STARTED_TINY_NOTE, write_report
 from citynav.rewards import citynav_reward_funcs
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
 from trl_curriculum.difficulty import DifficultyCallback, DifficultyEstimator, score_dataset
@@ -39,34 +47,100 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
         score_difficulty: Score SA-DE with the base model when the training set has no difficulty column.
         rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
         eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
+        eval_baselines: Baselines evaluated on the same episodes (rows of the report's table).
+        reward_probe_rows / reward_probe_samples: The before/after reward probe on fixed prompts.
+        tiny_warm_start_steps / tiny_warm_start_learning_rate: The embedded default's SFT warm start.
     """
 
-    eval_splits: list[str] = field(default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"],
-                                   metadata={"help": "Splits evaluated in closed loop after training."})
+    eval_splits: list[str] = field(
+        default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"],
+        metadata={"help": "Splits evaluated in closed loop after training."},
+    )
     eval_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
-    score_difficulty: bool = field(default=True, metadata={"help": "SA-DE with the base model if there is no difficulty column."})
-    rescore_every_steps: int | None = field(default=None, metadata={"help": "Re-score SA-DE every N steps with the policy."})
+    score_difficulty: bool = field(
+        default=True, metadata={"help": "SA-DE with the base model if there is no difficulty column."}
+    )
+    rescore_every_steps: int | None = field(
+        default=None, metadata={"help": "Re-score SA-DE every N steps with the policy."}
+    )
     eval_queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     eval_max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
-    eval_max_new_tokens: int = field(default=512, metadata={"help": "Completion budget of each query (training: 512)."})
+    eval_max_new_tokens: int = field(
+        default=512, metadata={"help": "Completion budget of each query (training: 512)."}
+    )
     eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
+    eval_baselines: list[str] = field(
+        default_factory=lambda: ["random", "landmark"],
+        metadata={"help": "Baselines evaluated on the same episodes, as rows beside the model's (empty: none)."},
+    )
+    reward_probe_rows: int = field(
+        default=0,
+        metadata={"help": "Mean reward of the same first N training prompts before and after GRPO (0: no probe)."},
+    )
+    reward_probe_samples: int = field(default=4, metadata={"help": "Sampled completions per probe prompt."})
+    tiny_warm_start_steps: int = field(
+        default=500,
+        metadata={"help": "Embedded default only: SFT steps that warm-start the tiny model before GRPO (0: none)."},
+    )
+    tiny_warm_start_learning_rate: float = field(
+        default=3e-3, metadata={"help": "Embedded default only: learning rate of the warm start."}
+    )
 
 
 def main(script_args, training_args, model_args):
     root, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, "grpo")
+    funcs, weights = citynav_reward_funcs()
+    if training_args.reward_weights is None:
+        training_args.reward_weights = weights
+    probe = {}  # mean reward of the same prompts at each stage: what the run learned, whatever it trains on
+
+    def probe_rewards(policy_model):
+        return reward_probe(
+            policy_model,
+            processor,
+            dataset,
+            funcs,
+            training_args.reward_weights,
+            rows=script_args.reward_probe_rows,
+            samples=script_args.reward_probe_samples,
+            max_new_tokens=training_args.max_completion_length,
+            temperature=training_args.temperature,
+            seed=training_args.seed,
+        )
+
+    note = None
+    if tiny:  # a random tiny model earns reward 0 everywhere; warm-started, its rewards differ within groups
+        if script_args.tiny_warm_start_steps > 0:
+            if script_args.reward_probe_rows and PartialState().is_main_process:
+                probe["random initialisation"] = probe_rewards(model)
+            model, processor = warm_start_tiny(
+                script_args,
+                root,
+                training_args.output_dir,
+                model,
+                processor,
+                steps=script_args.tiny_warm_start_steps,
+                learning_rate=script_args.tiny_warm_start_learning_rate,
+            )
+        note = WARM_STARTED_TINY_NOTE if script_args.tiny_warm_start_steps > 0 else PIPELINE_ONLY_NOTE
+        print(note)
 
     column = training_args.difficulty_column
     needs_difficulty = training_args.curriculum not in ("none", "uniform") and column not in dataset.column_names
     if needs_difficulty and script_args.score_difficulty:  # SA-DE once with the base model, as in the paper
-        dataset = score_dataset(DifficultyEstimator(model, processor), dataset, difficulty_column=column,
-                                out_dir=Path(training_args.output_dir) / "difficulty")
-    funcs, weights = citynav_reward_funcs()
-    if training_args.reward_weights is None:
-        training_args.reward_weights = weights
+        dataset = score_dataset(
+            DifficultyEstimator(model, processor),
+            dataset,
+            difficulty_column=column,
+            out_dir=Path(training_args.output_dir) / "difficulty",
+        )
     if training_args.curriculum_reward_range == [0.0, 1.0]:
         training_args.curriculum_reward_range = [0.0, float(sum(training_args.reward_weights))]
-    callbacks = [DifficultyCallback(rescore_every_steps=script_args.rescore_every_steps)] if (
-        script_args.rescore_every_steps or (needs_difficulty and not script_args.score_difficulty)) else []
+    callbacks = (
+        [DifficultyCallback(rescore_every_steps=script_args.rescore_every_steps)]
+        if (script_args.rescore_every_steps or (needs_difficulty and not script_args.score_difficulty))
+        else []
+    )
 
     trainer = CurriculumGRPOTrainer(
         model=model,
@@ -77,26 +151,52 @@ def main(script_args, training_args, model_args):
         peft_config=get_peft_config(model_args),
         callbacks=callbacks,
     )
+    if script_args.reward_probe_rows and trainer.accelerator.is_main_process:
+        probe["before GRPO"] = probe_rewards(model)
     trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
     trainer.save_model(training_args.output_dir)
     if trainer.accelerator.is_main_process:
         processor.save_pretrained(training_args.output_dir)
+        if probe:
+            probe["after GRPO"] = probe_rewards(trainer.accelerator.unwrap_model(trainer.model))
 
     evaluations = []
     zero3 = trainer.is_deepspeed_enabled and trainer.accelerator.state.deepspeed_plugin.zero_stage == 3
     sharded = zero3 or trainer.is_fsdp_enabled
     if script_args.eval_splits and trainer.accelerator.is_main_process:
         if sharded:
-            print(f"Sharded training: evaluate the saved model with recipes/eval_citynav.py --model_name_or_path {training_args.output_dir}")
+            print(
+                "Sharded training: evaluate the saved model with recipes/eval_citynav.py --model_name_or_path "
+                f"{training_args.output_dir}"
+            )
         else:
             evaluations = evaluate_splits(
-                trainer.accelerator.unwrap_model(trainer.model), processor, root, script_args.eval_splits,
-                Path(training_args.output_dir) / "eval", limit=script_args.eval_limit, queries=script_args.eval_queries,
-                max_actions=script_args.eval_max_actions, max_new_tokens=script_args.eval_max_new_tokens,
-                batch_size=script_args.eval_batch_size, max_pixels=script_args.max_pixels,
+                trainer.accelerator.unwrap_model(trainer.model),
+                processor,
+                root,
+                script_args.eval_splits,
+                Path(training_args.output_dir) / "eval",
+                limit=script_args.eval_limit,
+                queries=script_args.eval_queries,
+                max_actions=script_args.eval_max_actions,
+                max_new_tokens=script_args.eval_max_new_tokens,
+                batch_size=script_args.eval_batch_size,
+                max_pixels=script_args.max_pixels,
                 metres_per_pixel=script_args.metres_per_pixel,
                 overwrite=True,  # the run's own folder: a rerun replaces its model, and its evaluation with it
             )
+        evaluations += evaluate_baselines(
+            root,
+            script_args.eval_baselines,
+            script_args.eval_splits,
+            Path(training_args.output_dir) / "eval" / "baselines",
+            limit=script_args.eval_limit,
+            queries=script_args.eval_queries,
+            max_actions=script_args.eval_max_actions,
+            max_pixels=script_args.max_pixels,
+            metres_per_pixel=script_args.metres_per_pixel,
+            overwrite=True,
+        )
     if trainer.accelerator.is_main_process:
         scaled = None
         if trainer.curriculum_sampler is not None and trainer.curriculum_sampler.has_difficulty:
@@ -104,9 +204,14 @@ def main(script_args, training_args, model_args):
         elif column in dataset.column_names:
             scaled = scale_difficulties(dataset[column], training_args.curriculum_difficulty_scale)
         report = write_report(
-            Path(training_args.output_dir) / "report", trainer.state.log_history, evaluations,
+            Path(training_args.output_dir) / "report",
+            trainer.state.log_history,
+            evaluations,
             title=f"GRPO ({training_args.curriculum}) on CityNav {script_args.train_split}",
-            note=PIPELINE_ONLY_NOTE if tiny else None, scaled_difficulty=scaled,
+            note=note,
+            scaled_difficulty=scaled,
+            curriculum_steps=trainer.curriculum_steps,
+            probe=probe or None,
             sigma=training_args.curriculum_sigma if training_args.curriculum in ("gaussian", "adaptive") else None,
         )
         print((report / "metrics.md").read_text())

@@ -58,7 +58,9 @@ def main(script_args, training_args, model_args):
     if model_args.model_name_or_path is None:
         from trl_curriculum.offline import build_causal_lm, build_tokenizer
 
-        print("No --model_name_or_path: building a tiny random model offline (it checks the pipeline, not the method).")
+        print(
+            "No --model_name_or_path: building a tiny random model offline (it checks the pipeline, not the method)."
+        )
         tokenizer = build_tokenizer(list(dataset["prompt"]) + [str(a) for a in dataset["answer"]], vocab_size=512)
         model = build_causal_lm(tokenizer, seed=training_args.seed)
     else:
@@ -74,8 +76,10 @@ def main(script_args, training_args, model_args):
     trainer.save_model(training_args.output_dir)
     rewards = [h["reward"] for h in trainer.state.log_history if "reward" in h]
     mus = [h["curriculum/mu"] for h in trainer.state.log_history if "curriculum/mu" in h]
-    print(f"Trained {trainer.state.global_step} steps with curriculum={training_args.curriculum!r}; "
-          f"saved to {training_args.output_dir}")
+    print(
+        f"Trained {trainer.state.global_step} steps with curriculum={training_args.curriculum!r}; "
+        f"saved to {training_args.output_dir}"
+    )
     if rewards:
         print(f"reward: first log {rewards[0]:.3f}, last log {rewards[-1]:.3f}")
     if mus:

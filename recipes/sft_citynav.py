@@ -19,6 +19,7 @@ from embedded_default import with_embedded_default
 from trl import ModelConfig, SFTConfig, SFTTrainer, TrlParser, get_peft_config
 
 from citynav.pipeline import CityNavTrainingArguments, training_inputs
+from citynav.report import PIPELINE_ONLY_NOTE
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "sft" / "config_citynav.yaml"
 
@@ -29,16 +30,26 @@ class SFTCityNavArguments(CityNavTrainingArguments):
 
 
 def main(script_args, training_args, model_args):
-    _, dataset, model, processor, _ = training_inputs(script_args, model_args, training_args.output_dir, "sft")
-    trainer = SFTTrainer(model=model, args=training_args, train_dataset=dataset, processing_class=processor,
-                         peft_config=get_peft_config(model_args))
+    _, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, "sft")
+    if tiny:
+        print(PIPELINE_ONLY_NOTE)
+    trainer = SFTTrainer(
+        model=model,
+        args=training_args,
+        train_dataset=dataset,
+        processing_class=processor,
+        peft_config=get_peft_config(model_args),
+    )
     trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
     trainer.save_model(training_args.output_dir)
     if trainer.accelerator.is_main_process:
         processor.save_pretrained(training_args.output_dir)
         losses = [h["loss"] for h in trainer.state.log_history if "loss" in h]
         if losses:
-            print(f"SFT loss {losses[0]:.3f} -> {losses[-1]:.3f} over {trainer.state.global_step} steps; saved to {training_args.output_dir}")
+            print(
+                f"SFT loss {losses[0]:.3f} -> {losses[-1]:.3f} over {trainer.state.global_step} steps; "
+                f"saved to {training_args.output_dir}"
+            )
     return trainer
 
 

@@ -13,8 +13,16 @@ def row_reward(completions, row_id, **kwargs):
     return [float(r % 4 == 0) + 0.01 * (len(c) % 3) for r, c in zip(row_id, completions)]
 
 
-trainer = grpo_trainer(out / "run", dataset=text_dataset(40), reward_funcs=row_reward, curriculum="adaptive",
-                       curriculum_online_weight=0.5, curriculum_eta=0.1, max_steps=6, per_device_train_batch_size=2)
+trainer = grpo_trainer(
+    out / "run",
+    dataset=text_dataset(40),
+    reward_funcs=row_reward,
+    curriculum="adaptive",
+    curriculum_online_weight=0.5,
+    curriculum_eta=0.1,
+    max_steps=6,
+    per_device_train_batch_size=2,
+)
 trainer.train()
 sampler = trainer.curriculum_sampler
 record = {

@@ -12,8 +12,15 @@ from trl_curriculum.difficulty import DifficultyCallback
 city_root, cache, out = sys.argv[1], sys.argv[2], Path(sys.argv[3])
 model, processor, _ = tiny_vlm(cache)
 callback = DifficultyCallback(rescore_every_steps=2)
-trainer = vl_trainer(out / "run", model, processor, citynav_grpo_dataset(city_root), callback, max_steps=3,
-                     per_device_train_batch_size=2)
+trainer = vl_trainer(
+    out / "run",
+    model,
+    processor,
+    citynav_grpo_dataset(city_root),
+    callback,
+    max_steps=3,
+    per_device_train_batch_size=2,
+)
 trainer.train()
 sampler = trainer.curriculum_sampler
 record = {

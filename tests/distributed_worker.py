@@ -9,7 +9,14 @@ from factory import StepRecorder, grpo_trainer, text_dataset
 
 out = Path(sys.argv[1])
 recorder = StepRecorder()
-trainer = grpo_trainer(out / "run", dataset=text_dataset(40), reward_funcs=recorder, curriculum="gaussian", max_steps=5, per_device_train_batch_size=2)
+trainer = grpo_trainer(
+    out / "run",
+    dataset=text_dataset(40),
+    reward_funcs=recorder,
+    curriculum="gaussian",
+    max_steps=5,
+    per_device_train_batch_size=2,
+)
 trainer.train()
 sampler = trainer.curriculum_sampler
 draws = [sampler.chunk_draw(0, c).indices.tolist() for c in range(5)]

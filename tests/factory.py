@@ -77,7 +77,9 @@ def grpo_config(output_dir, **overrides) -> CurriculumGRPOConfig:
     return CurriculumGRPOConfig(**settings)
 
 
-def grpo_trainer(output_dir, dataset=None, reward_funcs=None, trainer_cls=CurriculumGRPOTrainer, args=None, **overrides):
+def grpo_trainer(
+    output_dir, dataset=None, reward_funcs=None, trainer_cls=CurriculumGRPOTrainer, args=None, **overrides
+):
     """A curriculum trainer on the tiny text model; ``overrides`` go to the config."""
     tokenizer = text_tokenizer()
     return trainer_cls(

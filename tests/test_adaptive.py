@@ -29,8 +29,14 @@ def mus(trainer):
 
 @pytest.mark.parametrize("reward, mu0, direction", [(1.0, 0.2, 1), (0.0, 0.8, -1)])
 def test_mu_rises_when_rewards_are_high_and_falls_when_low(tmp_path, reward, mu0, direction):
-    trainer = grpo_trainer(tmp_path, reward_funcs=constant_reward(reward), curriculum="adaptive", curriculum_mu0=mu0,
-                           curriculum_eta=0.05, max_steps=10)
+    trainer = grpo_trainer(
+        tmp_path,
+        reward_funcs=constant_reward(reward),
+        curriculum="adaptive",
+        curriculum_mu0=mu0,
+        curriculum_eta=0.05,
+        max_steps=10,
+    )
     trainer.train()
     logged = mus(trainer)
     delay = trainer.curriculum_sampler.update_delay_steps
@@ -45,7 +51,9 @@ def test_online_difficulty_blends_in_and_none_rewards_never_make_nan(tmp_path):
     def half_none(completions, row_id, **kwargs):
         return [None if r % 2 else 1.0 for r in row_id]  # odd rows: every completion unscorable
 
-    trainer = grpo_trainer(tmp_path, reward_funcs=half_none, curriculum="adaptive", curriculum_online_weight=0.5, max_steps=8)
+    trainer = grpo_trainer(
+        tmp_path, reward_funcs=half_none, curriculum="adaptive", curriculum_online_weight=0.5, max_steps=8
+    )
     trainer.train()
     tracker, sampler = trainer.curriculum_tracker, trainer.curriculum_sampler
     ema = tracker.ema_through(100)
@@ -68,8 +76,14 @@ def test_resume_mid_run_continues_the_exact_stream(tmp_path):
             super().__call__(completions, row_id=row_id, trainer_state=trainer_state)
             return row_reward(completions, row_id)
 
-    settings = dict(curriculum="adaptive", curriculum_online_weight=0.7, curriculum_eta=0.1, max_steps=12,
-                    save_strategy="steps", save_steps=6)
+    settings = dict(
+        curriculum="adaptive",
+        curriculum_online_weight=0.7,
+        curriculum_eta=0.1,
+        max_steps=12,
+        save_strategy="steps",
+        save_steps=6,
+    )
     full = Recorder()
     uninterrupted = grpo_trainer(tmp_path / "full", dataset=text_dataset(12), reward_funcs=full, **settings)
     uninterrupted.train()
@@ -80,26 +94,39 @@ def test_resume_mid_run_continues_the_exact_stream(tmp_path):
     assert resumed_recorder.rows_by_step() == tail and len(tail) == 6
     assert mus(resumed) == mus(uninterrupted)  # the resumed log starts with the checkpoint's history
     assert resumed.curriculum_sampler.controller.history == uninterrupted.curriculum_sampler.controller.history
-    np.testing.assert_allclose(resumed.curriculum_tracker.ema_through(99), uninterrupted.curriculum_tracker.ema_through(99))
+    np.testing.assert_allclose(
+        resumed.curriculum_tracker.ema_through(99), uninterrupted.curriculum_tracker.ema_through(99)
+    )
 
 
 def test_too_short_a_delay_for_the_prefetch_is_refused(tmp_path):
-    trainer = grpo_trainer(tmp_path, reward_funcs=constant_reward(1.0), curriculum="adaptive", curriculum_update_delay_steps=1)
+    trainer = grpo_trainer(
+        tmp_path, reward_funcs=constant_reward(1.0), curriculum="adaptive", curriculum_update_delay_steps=1
+    )
     with pytest.raises(RuntimeError, match="prefetches further than curriculum_update_delay_steps=1"):
         trainer.train()
 
 
 def test_two_processes_keep_identical_mu_and_ema(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    command = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533",
-               str(HERE / "distributed_adaptive_worker.py"), str(tmp_path)]
+    command = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        "29533",
+        str(HERE / "distributed_adaptive_worker.py"),
+        str(tmp_path),
+    ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
     assert ranks[0]["world_size"] == 2
     assert ranks[0]["history"] == ranks[1]["history"] and len(ranks[0]["history"]) >= 4
     assert ranks[0]["ema"] == ranks[1]["ema"] and ranks[0]["draws"] == ranks[1]["draws"]
-    assert len(set(m for _, m in ranks[0]["history"])) > 1
+    assert len({m for _, m in ranks[0]["history"]}) > 1
 
 
 @pytest.mark.parametrize(

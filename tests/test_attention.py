@@ -11,13 +11,19 @@ from trl_curriculum.difficulty.attention import AttentionProbe
 from trl_curriculum.difficulty.scorer import as_messages
 
 PROMPTS = [
-    [{"role": "system", "content": "You are a UAV."}, {"role": "user", "content": "Find the white car parked north of St Mary's Church."}],
+    [
+        {"role": "system", "content": "You are a UAV."},
+        {"role": "user", "content": "Find the white car parked north of St Mary's Church."},
+    ],
     [{"role": "user", "content": "The red building."}],  # shorter: left-padded in the batch
 ]
 
 
 def images(sizes=((112, 140), (168, 112))):
-    return [Image.fromarray((np.random.default_rng(i).random((h, w, 3)) * 255).astype("uint8")) for i, (h, w) in enumerate(sizes)]
+    return [
+        Image.fromarray((np.random.default_rng(i).random((h, w, 3)) * 255).astype("uint8"))
+        for i, (h, w) in enumerate(sizes)
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +94,9 @@ def test_target_span_falls_back_to_the_description_then_the_instruction(vlm):
     heat = estimator.heatmaps(PROMPTS, images(), ["white car", "nowhere to be found"])
     assert heat[0].target_source == "phrase" and heat[1].target_source == "instruction"
     assert heat[1].target_tokens > heat[0].target_tokens
-    described = estimator.heatmaps(PROMPTS, images(), ["nowhere", "nowhere"], ["Find the white car parked north of St Mary's Church.", None])
+    described = estimator.heatmaps(
+        PROMPTS, images(), ["nowhere", "nowhere"], ["Find the white car parked north of St Mary's Church.", None]
+    )
     assert described[0].target_source == "description" and heat[0].target_tokens < described[0].target_tokens
     for h in heat:
         assert h.values.min() >= 0 and h.values.max() <= 1
@@ -116,7 +124,9 @@ def test_several_user_text_blocks_select_the_same_tokens_as_one(vlm):
     model, processor = vlm
     estimator = DifficultyEstimator(model, processor)
     one = [{"role": "user", "content": "Find the red building."}]
-    split = [{"role": "user", "content": [{"type": "text", "text": "Find the "}, {"type": "text", "text": "red building."}]}]
+    split = [
+        {"role": "user", "content": [{"type": "text", "text": "Find the "}, {"type": "text", "text": "red building."}]}
+    ]
     whole, parts = estimator.heatmaps([one, split], images(), ["   ", None])
     assert whole.target_source == parts.target_source == "instruction"
     assert whole.target_tokens == parts.target_tokens

@@ -12,7 +12,11 @@ ROOT = Path(__file__).parent.parent
 def test_curriculum_efficacy_quick(tmp_path):
     result = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "curriculum_efficacy.py"), "--quick", "--out", str(tmp_path)],
-        cwd=ROOT, env={**os.environ, "HF_HUB_OFFLINE": "1"}, capture_output=True, text=True, timeout=300,
+        cwd=ROOT,
+        env={**os.environ, "HF_HUB_OFFLINE": "1"},
+        capture_output=True,
+        text=True,
+        timeout=1200,  # ~30 s here; machines differ up to 8x
     )
     assert result.returncode == 0, result.stderr[-3000:]
     table = (tmp_path / "curriculum_efficacy.md").read_text()

@@ -7,27 +7,68 @@ from citynav.cli import main
 def test_synth_build_render_from_the_command_line(tmp_path, capsys):
     root = tmp_path / "city"
     main(["synth", "--out", str(root), "--maps", "1", "--episodes", "5", "--size_m", "70"])
-    main(["build", "--citynav_root", str(root), "--split", "train_seen", "--out", str(tmp_path / "ds"), "--max_pixels", "10000"])
+    main(
+        [
+            "build",
+            "--citynav_root",
+            str(root),
+            "--split",
+            "train_seen",
+            "--out",
+            str(tmp_path / "ds"),
+            "--max_pixels",
+            "10000",
+        ]
+    )
     dataset = load_from_disk(str(tmp_path / "ds"))
     assert len(dataset) == 4 and dataset[0]["image"].size[0] * dataset[0]["image"].size[1] <= 10000
     key = dataset[0]["episode_id"]
-    main(["render", "--citynav_root", str(root), "--episode", key, "--out", str(tmp_path / "map.png"), "--max-pixels", "40000"])
+    main(
+        [
+            "render",
+            "--citynav_root",
+            str(root),
+            "--episode",
+            key,
+            "--out",
+            str(tmp_path / "map.png"),
+            "--max-pixels",
+            "40000",
+        ]
+    )
     assert (tmp_path / "map.png").stat().st_size > 1000
     assert f"Rendered {key}" in capsys.readouterr().out
 
 
 def test_cli_errors_are_one_line_and_name_the_problem(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(["build", "--citynav_root", str(tmp_path / "missing"), "--split", "val_seen", "--out", str(tmp_path / "x")])
+        main(
+            ["build", "--citynav_root", str(tmp_path / "missing"), "--split", "val_seen", "--out", str(tmp_path / "x")]
+        )
     assert exit_info.value.code == 2
     assert "missing is not a directory: expected a CityNav data root" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flag, value", [("--limit", "-1"), ("--batch_size", "-1"), ("--queries", "0"), ("--limit", "x")])
+@pytest.mark.parametrize(
+    "flag, value", [("--limit", "-1"), ("--batch_size", "-1"), ("--queries", "0"), ("--limit", "x")]
+)
 def test_eval_refuses_sizes_below_one_with_the_subcommands_usage(city_root, tmp_path, capsys, flag, value):
     with pytest.raises(SystemExit) as exit_info:
-        main(["eval", "--citynav_root", str(city_root), "--split", "val_seen", "--policy", "oracle",
-              "--out", str(tmp_path / "e"), flag, value])
+        main(
+            [
+                "eval",
+                "--citynav_root",
+                str(city_root),
+                "--split",
+                "val_seen",
+                "--policy",
+                "oracle",
+                "--out",
+                str(tmp_path / "e"),
+                flag,
+                value,
+            ]
+        )
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert "usage: citynav eval" in err and "must be an integer >= 1" in err
@@ -36,8 +77,19 @@ def test_eval_refuses_sizes_below_one_with_the_subcommands_usage(city_root, tmp_
 
 def test_build_refuses_a_negative_limit(city_root, tmp_path, capsys):
     with pytest.raises(SystemExit):
-        main(["build", "--citynav_root", str(city_root), "--split", "val_seen", "--out", str(tmp_path / "d"),
-              "--limit", "-2"])
+        main(
+            [
+                "build",
+                "--citynav_root",
+                str(city_root),
+                "--split",
+                "val_seen",
+                "--out",
+                str(tmp_path / "d"),
+                "--limit",
+                "-2",
+            ]
+        )
     assert "usage: citynav build" in capsys.readouterr().err
 
 

@@ -23,18 +23,21 @@ def _edit_json(root, relative, change):
 def _episode_edit(index, change):
     def edit(root):
         _edit_json(root, SPLIT_FILE, lambda records: change(records[index]))
+
     return edit
 
 
 def _set_pose(field, value):
     def change(record):
         record["trajectory"][0][field] = value
+
     return change
 
 
 def _map_meta(change):
     def edit(root):
         _edit_json(root, "map_meta.json", lambda meta: change(meta["maps"]["synthtown_block_0"]))
+
     return edit
 
 
@@ -75,30 +78,50 @@ def _truncate(relative):
     def edit(root):
         path = root / relative
         path.write_text(path.read_text()[: len(path.read_text()) // 2])
+
     return edit
 
 
 def _processed(change):
     def edit(root):
         _edit_json(root, "cityrefer/processed_descriptions.json", change)
+
     return edit
 
 
 # damage to a shared file: named and fatal in both modes
 SHARED_DAMAGE = {
-    "missing-raster": (lambda root: (root / "rgbd/synthtown_block_0.png").unlink(), FileNotFoundError,
-                       r"synthtown_block_0\.png not found"),
-    "unreadable-raster": (lambda root: (root / "rgbd/synthtown_block_0.png").write_bytes(b"\x89PNG\r\n\x1a\nnot a png"),
-                          ValueError, r"synthtown_block_0\.png could not be read"),
-    "inverted-bounds": (_map_meta(lambda m: m["bounds_m"].update(x_max=m["bounds_m"]["x_min"] - 10)), ValueError,
-                        r"map_meta\.json, map 'synthtown_block_0': bounds_m must have x_max > x_min"),
-    "nan-ground": (_map_meta(lambda m: m.update(ground_level_m=math.nan)), ValueError,
-                   r"map_meta\.json, map 'synthtown_block_0': bounds and ground level must be finite"),
+    "missing-raster": (
+        lambda root: (root / "rgbd/synthtown_block_0.png").unlink(),
+        FileNotFoundError,
+        r"synthtown_block_0\.png not found",
+    ),
+    "unreadable-raster": (
+        lambda root: (root / "rgbd/synthtown_block_0.png").write_bytes(b"\x89PNG\r\n\x1a\nnot a png"),
+        ValueError,
+        r"synthtown_block_0\.png could not be read",
+    ),
+    "inverted-bounds": (
+        _map_meta(lambda m: m["bounds_m"].update(x_max=m["bounds_m"]["x_min"] - 10)),
+        ValueError,
+        r"map_meta\.json, map 'synthtown_block_0': bounds_m must have x_max > x_min",
+    ),
+    "nan-ground": (
+        _map_meta(lambda m: m.update(ground_level_m=math.nan)),
+        ValueError,
+        r"map_meta\.json, map 'synthtown_block_0': bounds and ground level must be finite",
+    ),
     "truncated-objects": (_truncate("cityrefer/objects.json"), ValueError, r"objects\.json is not valid JSON"),
-    "null-map-descriptions": (_processed(lambda d: d.update(synthtown_block_0=None)), ValueError,
-                              r"processed_descriptions\.json, map 'synthtown_block_0'"),
-    "string-description": (_processed(lambda d: d["synthtown_block_0"].update({"7": ["the car"]})), ValueError,
-                           r"processed_descriptions\.json, map 'synthtown_block_0', object 7, description 0"),
+    "null-map-descriptions": (
+        _processed(lambda d: d.update(synthtown_block_0=None)),
+        ValueError,
+        r"processed_descriptions\.json, map 'synthtown_block_0'",
+    ),
+    "string-description": (
+        _processed(lambda d: d["synthtown_block_0"].update({"7": ["the car"]})),
+        ValueError,
+        r"processed_descriptions\.json, map 'synthtown_block_0', object 7, description 0",
+    ),
     "truncated-episodes": (_truncate(SPLIT_FILE), ValueError, r"citynav_train_seen\.json is not valid JSON"),
 }
 
@@ -119,8 +142,11 @@ def test_an_unexpected_render_failure_is_named_not_a_datasets_traceback(city, mo
         raise RuntimeError("cv2 fell over")
 
     monkeypatch.setattr(citynav.build, "render_episode", broken)
-    with pytest.raises(ValueError, match=r"split 'train_seen': episode synthtown_block_0:\d+:\d+ \(train_seen\): could "
-                                         r"not render its map image: RuntimeError: cv2 fell over"):
+    with pytest.raises(
+        ValueError,
+        match=r"split 'train_seen': episode synthtown_block_0:\d+:\d+ \(train_seen\): could "
+        r"not render its map image: RuntimeError: cv2 fell over",
+    ):
         build_dataset(CityNav(city), "train_seen", max_pixels=64 * 64)
 
 

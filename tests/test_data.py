@@ -34,17 +34,56 @@ def write_root(root, episodes, tiers=None, raster=True):
     (root / "citynav").mkdir(parents=True)
     (root / "cityrefer").mkdir()
     (root / "rgbd").mkdir()
-    (root / "map_meta.json").write_text(json.dumps({"maps": {MAP: {"ground_level_m": 10.0, "bounds_m": {"x_min": 0.0, "y_min": 0.0, "x_max": 40.0, "y_max": 40.0}}}}))
-    objects = {MAP: {
-        "1": {"map_name": MAP, "id": 1, "name": "St Mary's Church", "object_type": "building", "position": [20.0, 30.0, 15.0],
-              "dimension": [10.0, 6.0, 10.0], "descriptions": [], "contour": [[15, 27], [25, 27], [25, 33], [15, 33]]},
-        "2": {"map_name": MAP, "id": 2, "name": "", "object_type": "car", "position": [29.0, 31.0, 10.5],
-              "dimension": [2.0, 4.5, 1.5], "descriptions": ["the white car parked left of St Mary's church along Mill Road"], "contour": []},
-        "3": {"map_name": MAP, "id": 3, "name": "Mill Road", "object_type": "road", "position": [20.0, 20.0, 10.0],
-              "dimension": [40.0, 8.0, 0.1], "descriptions": [], "contour": [[0, 16], [40, 16], [40, 24], [0, 24]]},
-    }}
+    (root / "map_meta.json").write_text(
+        json.dumps(
+            {
+                "maps": {
+                    MAP: {
+                        "ground_level_m": 10.0,
+                        "bounds_m": {"x_min": 0.0, "y_min": 0.0, "x_max": 40.0, "y_max": 40.0},
+                    }
+                }
+            }
+        )
+    )
+    objects = {
+        MAP: {
+            "1": {
+                "map_name": MAP,
+                "id": 1,
+                "name": "St Mary's Church",
+                "object_type": "building",
+                "position": [20.0, 30.0, 15.0],
+                "dimension": [10.0, 6.0, 10.0],
+                "descriptions": [],
+                "contour": [[15, 27], [25, 27], [25, 33], [15, 33]],
+            },
+            "2": {
+                "map_name": MAP,
+                "id": 2,
+                "name": "",
+                "object_type": "car",
+                "position": [29.0, 31.0, 10.5],
+                "dimension": [2.0, 4.5, 1.5],
+                "descriptions": ["the white car parked left of St Mary's church along Mill Road"],
+                "contour": [],
+            },
+            "3": {
+                "map_name": MAP,
+                "id": 3,
+                "name": "Mill Road",
+                "object_type": "road",
+                "position": [20.0, 20.0, 10.0],
+                "dimension": [40.0, 8.0, 0.1],
+                "descriptions": [],
+                "contour": [[0, 16], [40, 16], [40, 24], [0, 24]],
+            },
+        }
+    }
     (root / "cityrefer" / "objects.json").write_text(json.dumps(objects))
-    processed = {MAP: {"2": [{"target": "white car", "landmarks": ["St Marys church", "Mill Road"], "surroundings": []}]}}
+    processed = {
+        MAP: {"2": [{"target": "white car", "landmarks": ["St Marys church", "Mill Road"], "surroundings": []}]}
+    }
     (root / "cityrefer" / "processed_descriptions.json").write_text(json.dumps(processed))
     (root / "citynav" / "citynav_train_seen.json").write_text(json.dumps(episodes))
     for tier, records in (tiers or {}).items():
@@ -115,7 +154,9 @@ def test_skip_and_count_instead_of_failing(tmp_path, caplog):
 def test_unmatched_landmark_is_a_warning_with_the_episode_id(tmp_path):
     write_root(tmp_path, [record()])
     path = tmp_path / "cityrefer" / "processed_descriptions.json"
-    path.write_text(json.dumps({MAP: {"2": [{"target": "white car", "landmarks": ["Atlantis Tower"], "surroundings": []}]}}))
+    path.write_text(
+        json.dumps({MAP: {"2": [{"target": "white car", "landmarks": ["Atlantis Tower"], "surroundings": []}]}})
+    )
     with pytest.warns(UserWarning, match=rf"Episode {MAP}:2:0: landmark 'Atlantis Tower' matches no landmark"):
         episodes = CityNav(tmp_path).episodes("train_seen")
     assert episodes[0].landmarks == ()  # kept, not dropped

@@ -27,12 +27,31 @@ def spread_reward(completions, **kwargs):
 def vl_trainer(output_dir, model, processor, dataset, callback, **overrides):
     funcs, weights = citynav_reward_funcs()
     funcs, weights = funcs + [spread_reward], weights + [1.0]
-    settings = dict(output_dir=str(output_dir), use_cpu=True, curriculum="gaussian", max_steps=4, per_device_train_batch_size=4,
-                    num_generations=2, max_completion_length=8, logging_steps=1, report_to="none", save_strategy="no",
-                    reward_weights=weights, learning_rate=1e-3, disable_tqdm=True, seed=0)
+    settings = dict(
+        output_dir=str(output_dir),
+        use_cpu=True,
+        curriculum="gaussian",
+        max_steps=4,
+        per_device_train_batch_size=4,
+        num_generations=2,
+        max_completion_length=8,
+        logging_steps=1,
+        report_to="none",
+        save_strategy="no",
+        reward_weights=weights,
+        learning_rate=1e-3,
+        disable_tqdm=True,
+        seed=0,
+    )
     settings.update(overrides)
-    return CurriculumGRPOTrainer(model=model, args=CurriculumGRPOConfig(**settings), reward_funcs=funcs,
-                                 train_dataset=dataset, processing_class=processor, callbacks=[callback])
+    return CurriculumGRPOTrainer(
+        model=model,
+        args=CurriculumGRPOConfig(**settings),
+        reward_funcs=funcs,
+        train_dataset=dataset,
+        processing_class=processor,
+        callbacks=[callback],
+    )
 
 
 def test_scores_at_train_begin_and_rescores_after_the_delay(city_root, vlm_cache, tmp_path):
@@ -59,17 +78,32 @@ def test_scores_at_train_begin_and_rescores_after_the_delay(city_root, vlm_cache
 
 def test_update_reaching_an_already_drawn_step_is_refused(city_root, vlm_cache, tmp_path):
     model, processor, _ = tiny_vlm(vlm_cache)
-    trainer = vl_trainer(tmp_path, model, processor, citynav_grpo_dataset(city_root), DifficultyCallback(), max_steps=3)
+    trainer = vl_trainer(
+        tmp_path, model, processor, citynav_grpo_dataset(city_root), DifficultyCallback(), max_steps=3
+    )
     trainer.train()
-    with pytest.raises(RuntimeError, match="would take effect at step 2, but the dataloader has already drawn the prompts of step 3"):
+    with pytest.raises(
+        RuntimeError, match="would take effect at step 2, but the dataloader has already drawn the prompts of step 3"
+    ):
         trainer.curriculum_sampler.set_difficulty([0.5] * len(trainer.train_dataset), effective_step=2)
 
 
 def test_two_processes_score_and_sample_identically(city_root, vlm_cache, tmp_path):
     tiny_vlm(vlm_cache)  # build the cache once, here
     env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    command = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29532",
-               str(HERE / "distributed_difficulty_worker.py"), str(city_root), str(vlm_cache), str(tmp_path)]
+    command = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        "29532",
+        str(HERE / "distributed_difficulty_worker.py"),
+        str(city_root),
+        str(vlm_cache),
+        str(tmp_path),
+    ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stderr[-3000:]
     ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]

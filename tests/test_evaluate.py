@@ -1,5 +1,6 @@
-import pytest
 import json
+
+import pytest
 
 from citynav.data import CityNav
 from citynav.evaluate import LandmarkPolicy, OraclePolicy, RandomActionPolicy, evaluate
@@ -35,7 +36,9 @@ def test_a_raising_or_babbling_policy_is_counted_not_dropped(city_root):
     episodes = data.episodes("test_unseen")
     assert len(evaluation.results) == len(episodes)
     odd = [r for r in evaluation.results if r.episode.object_id % 2]
-    assert odd and all(r.failure.startswith("policy error: RuntimeError: GPU fell over") and not r.metrics.success for r in odd)
+    assert odd and all(
+        r.failure.startswith("policy error: RuntimeError: GPU fell over") and not r.metrics.success for r in odd
+    )
     assert all(r.failure is None and r.metrics.success for r in evaluation.results if not r.episode.object_id % 2)
     assert evaluation.summary["failures"] == {"policy error": len(odd)}
 
@@ -49,8 +52,10 @@ def test_non_string_completions_are_failed_queries_and_results_are_written(city_
     oracle = OraclePolicy()
 
     def odd(queries):
-        return [b"bytes" if q.episode.object_id % 3 == 0 else (object() if q.episode.object_id % 3 == 1 else text)
-                for q, text in zip(queries, oracle(queries))]
+        return [
+            b"bytes" if q.episode.object_id % 3 == 0 else (object() if q.episode.object_id % 3 == 1 else text)
+            for q, text in zip(queries, oracle(queries))
+        ]
 
     evaluation = evaluate(data, "val_seen", odd, max_pixels=300 * 300, out_dir=tmp_path)
     by_kind = {r.episode.object_id % 3: r for r in evaluation.results}

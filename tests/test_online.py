@@ -31,7 +31,9 @@ def test_tracker_ema_by_step_and_nan_rewards_are_ignored():
 
 def test_blend_and_normalise():
     np.testing.assert_allclose(blend(np.array([0.2, 0.8]), np.array([np.nan, 1.0]), 0.5), [0.2, 0.4])
-    np.testing.assert_allclose(normalise_rewards([0.0, 1.5, 3.0, 4.0, np.nan], (0.0, 3.0)), [0.0, 0.5, 1.0, 1.0, np.nan])
+    np.testing.assert_allclose(
+        normalise_rewards([0.0, 1.5, 3.0, 4.0, np.nan], (0.0, 3.0)), [0.0, 0.5, 1.0, 1.0, np.nan]
+    )
 
 
 def test_adaptive_mu_follows_adarft_and_never_goes_nan():
@@ -40,7 +42,11 @@ def test_adaptive_mu_follows_adarft_and_never_goes_nan():
     assert mu.observe(1, float("nan")) == pytest.approx(0.5 + 0.1 * math.tanh(1.0))  # unchanged
     mu.observe(2, 0.0)
     assert mu.mu == pytest.approx(0.5)
-    assert mu.mu_through(-1) == 0.5 and mu.mu_through(0) == pytest.approx(0.5761594) and mu.mu_through(1) == mu.mu_through(0)
+    assert (
+        mu.mu_through(-1) == 0.5
+        and mu.mu_through(0) == pytest.approx(0.5761594)
+        and mu.mu_through(1) == mu.mu_through(0)
+    )
     for step in range(3, 200):
         mu.observe(step, 1.0)
     assert mu.mu == 1.0  # clipped

@@ -2,24 +2,66 @@ import pytest
 
 from citynav.parsing import parse_completion
 
-GOOD = '<think>The church. {"landmark_bbox": [10, 20, 30, 40]}</think>\n<answer>{"target_location": [123, 456]}</answer>'
+GOOD = (
+    '<think>The church. {"landmark_bbox": [10, 20, 30, 40]}</think>\n<answer>{"target_location": [123, 456]}</answer>'
+)
 
 
 @pytest.mark.parametrize(
     "completion, box, location, in_think, in_answer",
     [
         (GOOD, (10, 20, 30, 40), (123, 456), True, True),
-        ('<think>{"landmark_bbox":[1,2,3,4]}</think><answer>{"target_location":[1000,1150]}</answer>', (1, 2, 3, 4), (1000, 1150), True, True),
-        ('<think>{ "landmark_bbox" : [ 1.5 , 2 ,\n 3e1, 4.25 ] }</think><answer>{"target_location": [ -3.5,+7 ]}</answer>', (1.5, 2, 30, 4.25), (-3.5, 7), True, True),
+        (
+            '<think>{"landmark_bbox":[1,2,3,4]}</think><answer>{"target_location":[1000,1150]}</answer>',
+            (1, 2, 3, 4),
+            (1000, 1150),
+            True,
+            True,
+        ),
+        (
+            '<think>{ "landmark_bbox" : [ 1.5 , 2 ,\n 3e1, 4.25 ] }</think>'
+            '<answer>{"target_location": [ -3.5,+7 ]}</answer>',
+            (1.5, 2, 30, 4.25),
+            (-3.5, 7),
+            True,
+            True,
+        ),
         ('<think>x</think><answer>```json\n{"target_location": [5, 6]}\n```</answer>', None, (5, 6), False, True),
         ('```json\n{"target_location": [5, 6]}\n```', None, (5, 6), False, False),
-        ('<answer>{"target_location": [1, 2]}</answer><answer>{"target_location": [9, 9]}</answer>', None, (1, 2), False, True),
-        ('{"landmark_bbox": [1, 2, 3, 4]} <answer>{"target_location": [7, 8]}</answer>', (1, 2, 3, 4), (7, 8), False, True),
+        (
+            '<answer>{"target_location": [1, 2]}</answer><answer>{"target_location": [9, 9]}</answer>',
+            None,
+            (1, 2),
+            False,
+            True,
+        ),
+        (
+            '{"landmark_bbox": [1, 2, 3, 4]} <answer>{"target_location": [7, 8]}</answer>',
+            (1, 2, 3, 4),
+            (7, 8),
+            False,
+            True,
+        ),
         ([{"role": "assistant", "content": GOOD}], (10, 20, 30, 40), (123, 456), True, True),
-        ([{"role": "assistant", "content": [{"type": "text", "text": GOOD}]}], (10, 20, 30, 40), (123, 456), True, True),
+        (
+            [{"role": "assistant", "content": [{"type": "text", "text": GOOD}]}],
+            (10, 20, 30, 40),
+            (123, 456),
+            True,
+            True,
+        ),
     ],
-    ids=["canonical", "no-spaces", "floats-signs-exponents", "fenced-in-answer", "fenced-no-tags", "two-answers",
-         "box-outside-think", "conversational", "conversational-blocks"],
+    ids=[
+        "canonical",
+        "no-spaces",
+        "floats-signs-exponents",
+        "fenced-in-answer",
+        "fenced-no-tags",
+        "two-answers",
+        "box-outside-think",
+        "conversational",
+        "conversational-blocks",
+    ],
 )
 def test_reads_what_the_completion_says(completion, box, location, in_think, in_answer):
     parsed = parse_completion(completion)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from factory import text_tokenizer
 from trl import ModelConfig, SFTConfig, TrlParser
@@ -31,16 +32,40 @@ def run(command, timeout=600, cwd=ROOT):
 
 
 def test_text_curriculum_recipe_runs_two_steps(tmp_path):
-    out = run([sys.executable, str(RECIPES / "grpo_text_curriculum.py"), "--max_steps", "2", "--logging_steps", "1",
-               "--output_dir", str(tmp_path), "--num_rows", "64"])
+    out = run(
+        [
+            sys.executable,
+            str(RECIPES / "grpo_text_curriculum.py"),
+            "--max_steps",
+            "2",
+            "--logging_steps",
+            "1",
+            "--output_dir",
+            str(tmp_path),
+            "--num_rows",
+            "64",
+        ]
+    )
     assert "Trained 2 steps with curriculum='gaussian'" in out
     assert "curriculum/mu: 0.00 -> 1.00" in out
     assert (tmp_path / "model.safetensors").exists()
 
 
 def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
-    base = [sys.executable, str(RECIPES / "grpo_text_curriculum.py"), "--logging_steps", "1", "--num_rows", "64",
-            "--output_dir", str(tmp_path), "--save_strategy", "steps", "--save_steps", "2"]
+    base = [
+        sys.executable,
+        str(RECIPES / "grpo_text_curriculum.py"),
+        "--logging_steps",
+        "1",
+        "--num_rows",
+        "64",
+        "--output_dir",
+        str(tmp_path),
+        "--save_strategy",
+        "steps",
+        "--save_steps",
+        "2",
+    ]
     run(base + ["--max_steps", "2"])
     out = run(base + ["--max_steps", "3", "--resume_from_checkpoint", str(tmp_path / "checkpoint-2")])
     assert "Trained 3 steps" in out
@@ -49,19 +74,66 @@ def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
 
 
 def test_grpo_citynav_embedded_default_end_to_end(tmp_path):
-    out = run([sys.executable, str(RECIPES / "grpo_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "3",
-               "--eval_limit", "3"])
+    out = run(
+        [
+            sys.executable,
+            str(RECIPES / "grpo_citynav.py"),
+            "--output_dir",
+            str(tmp_path),
+            "--max_steps",
+            "3",
+            "--eval_limit",
+            "3",
+            "--tiny_warm_start_steps",
+            "0",
+            "--synth_episodes",
+            "30",
+        ]
+    )
     assert "check that the pipeline works end to end, not that the method does" in out
     report = tmp_path / "report"
     metrics = json.loads((report / "metrics.json").read_text())
     for split in ("val_seen", "val_unseen"):
         overall = metrics["evaluations"][split]["overall"]
         assert overall["episodes"] == 3 and {"NE", "SR", "OSR", "SPL"} <= overall.keys()
-    assert "| val_seen NE↓ |" in (report / "metrics.md").read_text()
+        for baseline in ("baseline: random", "baseline: landmark"):  # rows beside the model's, same episodes
+            assert metrics["baselines"][baseline][split]["overall"]["episodes"] == 3
+    table = (report / "metrics.md").read_text()
+    assert "| val_seen NE↓ |" in table and "| baseline: landmark |" in table
     for plot in ("reward", "success", "mu", "sampled_difficulty", "sampling_drift"):
         assert plot in metrics["plots"] and (report / f"{plot}.png").stat().st_size > 5000
+    mu = metrics["training"]["curriculum/mu"]
+    assert mu["steps"] == [1, 2, 3] and mu["values"][0] == 0.0 and mu["values"][-1] == 1.0  # exact, per step
+    assert {"reward", "format_reward", "goal_accuracy_reward", "frac_reward_zero_std"} <= metrics["training"].keys()
     assert (tmp_path / "difficulty" / "difficulty_progress.jsonl").exists()  # SA-DE ran on the training set
     assert (tmp_path / "model.safetensors").exists() and (tmp_path / "eval" / "episodes_val_seen.jsonl").exists()
+    assert (tmp_path / "eval" / "baselines" / "random" / "summary_val_seen.json").exists()
+
+
+def test_grpo_citynav_warm_start_gives_grpo_something_to_learn_from(tmp_path):
+    # the full default (500 warm-start steps, 30 GRPO steps) is measured in the README; here a smaller budget
+    run(
+        [
+            sys.executable,
+            str(RECIPES / "grpo_citynav.py"),
+            "--output_dir",
+            str(tmp_path),
+            "--max_steps",
+            "4",
+            "--tiny_warm_start_steps",
+            "300",
+            "--eval_splits",
+            "[]",
+            "--score_difficulty",
+            "false",
+            "--curriculum",
+            "uniform",
+        ]
+    )
+    training = json.loads((tmp_path / "report" / "metrics.json").read_text())["training"]
+    assert np.mean(training["format_reward"]["values"]) >= 0.7, training["format_reward"]
+    assert np.mean(training["frac_reward_zero_std"]["values"]) < 0.9, training["frac_reward_zero_std"]
+    assert max(training["reward"]["values"]) > 0.5
 
 
 def test_sft_citynav_embedded_default_runs(tmp_path):
@@ -70,15 +142,50 @@ def test_sft_citynav_embedded_default_runs(tmp_path):
 
 
 def test_eval_recipe_with_the_oracle(tmp_path):
-    out = run([sys.executable, str(RECIPES / "eval_citynav.py"), "--policy", "oracle", "--output_dir", str(tmp_path),
-               "--limit", "4", "--synth_episodes", "12"])
+    out = run(
+        [
+            sys.executable,
+            str(RECIPES / "eval_citynav.py"),
+            "--policy",
+            "oracle",
+            "--output_dir",
+            str(tmp_path),
+            "--limit",
+            "4",
+            "--synth_episodes",
+            "12",
+        ]
+    )
     assert "| baseline: oracle | " in out and "100.00" in out
 
 
 def test_two_process_tiny_recipe_completes(tmp_path):
-    run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29534",
-         str(RECIPES / "grpo_citynav.py"), "--output_dir", str(tmp_path), "--max_steps", "2", "--eval_limit", "2",
-         "--per_device_train_batch_size", "2"])
+    run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--nproc_per_node",
+            "2",
+            "--master_port",
+            "29534",
+            str(RECIPES / "grpo_citynav.py"),
+            "--output_dir",
+            str(tmp_path),
+            "--max_steps",
+            "2",
+            "--eval_limit",
+            "2",
+            "--per_device_train_batch_size",
+            "2",
+            "--num_generations",
+            "2",
+            "--tiny_warm_start_steps",
+            "0",
+            "--synth_episodes",
+            "30",
+        ]
+    )
     assert (tmp_path / "report" / "metrics.json").exists()
 
 
@@ -116,19 +223,85 @@ def test_trl_curriculum_grpo_runs_two_steps_on_a_local_dataset(tmp_path, capsys)
     rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
     data = tmp_path / "data.jsonl"
     data.write_text("\n".join(json.dumps(r) for r in rows))
-    trl_curriculum_main([
-        "grpo", "--model_name_or_path", str(model_dir), "--dataset_name", str(data),
-        "--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian",
-        "--output_dir", str(tmp_path / "out"), "--max_steps", "2", "--per_device_train_batch_size", "4",
-        "--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true", "--report_to", "none",
-        "--save_strategy", "no", "--logging_steps", "1",
-    ])
+    trl_curriculum_main(
+        [
+            "grpo",
+            "--model_name_or_path",
+            str(model_dir),
+            "--dataset_name",
+            str(data),
+            "--reward_funcs",
+            "trl_curriculum.arithmetic.answer_match_reward",
+            "--curriculum",
+            "gaussian",
+            "--output_dir",
+            str(tmp_path / "out"),
+            "--max_steps",
+            "2",
+            "--per_device_train_batch_size",
+            "4",
+            "--num_generations",
+            "2",
+            "--max_completion_length",
+            "4",
+            "--use_cpu",
+            "true",
+            "--report_to",
+            "none",
+            "--save_strategy",
+            "no",
+            "--logging_steps",
+            "1",
+        ]
+    )
     assert "Trained 2 steps with curriculum='gaussian'" in capsys.readouterr().out
     assert (tmp_path / "out" / "model.safetensors").exists()
 
 
 def test_trl_curriculum_grpo_names_a_bad_reward(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        trl_curriculum_main(["grpo", "--model_name_or_path", "x", "--dataset_name", "y", "--reward_funcs", "no_such_reward",
-                             "--output_dir", str(tmp_path), "--use_cpu", "true"])
+        trl_curriculum_main(
+            [
+                "grpo",
+                "--model_name_or_path",
+                "x",
+                "--dataset_name",
+                "y",
+                "--reward_funcs",
+                "no_such_reward",
+                "--output_dir",
+                str(tmp_path),
+                "--use_cpu",
+                "true",
+            ]
+        )
     assert "Unknown reward function 'no_such_reward'" in capsys.readouterr().err
+
+
+def test_trl_curriculum_grpo_accepts_every_reward_trl_grpo_names():
+    import dataclasses
+
+    from trl.scripts.grpo import GRPOScriptArguments
+
+    from trl_curriculum.grpo_script import reward_function, trl_reward_registry
+
+    help_text = next(f for f in dataclasses.fields(GRPOScriptArguments) if f.name == "reward_funcs").metadata["help"]
+    registry = trl_reward_registry()
+    assert {"accuracy_reward", "think_format_reward", "get_soft_overlong_punishment"} <= registry.keys()
+    assert all(f"`{name}`" in help_text for name in registry)
+    overlong = reward_function("get_soft_overlong_punishment")  # built with TRL's script's values
+    assert overlong(completion_ids=[[0] * 100, [0] * 1280]) == [0.0, pytest.approx(-1.0)]
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--dataset_name", "d.jsonl", "--reward_funcs", "accuracy_reward"], "Give --model_name_or_path"),
+        (["--model_name_or_path", "m", "--reward_funcs", "accuracy_reward"], "Give --dataset_name"),
+    ],
+)
+def test_trl_curriculum_grpo_asks_for_a_model_and_data_first(tmp_path, capsys, argv, message):
+    # bf16 is TRL's default and this machine has no GPU: that error must not be the first thing a user sees
+    with pytest.raises(SystemExit):
+        trl_curriculum_main(["grpo", *argv, "--output_dir", str(tmp_path)])
+    assert message in capsys.readouterr().err

@@ -13,11 +13,20 @@ BASE = 90
 def scene(mpp):
     frame = MapFrame.from_bounds(0.0, 0.0, 60.0, 60.0, 0.1)
     rgb = np.full((600, 600, 3), BASE, dtype=np.uint8)
-    church = CityObject("m", 1, "Church", "building", (45.0, 45.0, 5.0), (10.0, 10.0, 10.0),
-                        contour_m=((40.0, 40.0), (50.0, 40.0), (50.0, 50.0), (40.0, 50.0)))
+    church = CityObject(
+        "m",
+        1,
+        "Church",
+        "building",
+        (45.0, 45.0, 5.0),
+        (10.0, 10.0, 10.0),
+        contour_m=((40.0, 40.0), (50.0, 40.0), (50.0, 50.0), (40.0, 50.0)),
+    )
     pose = Pose(20.0, 20.0, 60.0, 0.0)  # 10 m above ground 50: FOV half-side 10 m; heading east
     start = Pose(10.0, 50.0, 60.0, 0.0)
-    return render_map(rgb, frame, landmarks=[church], pose=pose, start=start, ground_level_m=50.0, metres_per_pixel=mpp)
+    return render_map(
+        rgb, frame, landmarks=[church], pose=pose, start=start, ground_level_m=50.0, metres_per_pixel=mpp
+    )
 
 
 def px(rendered, x, y):
@@ -47,8 +56,13 @@ def test_marks_sit_where_the_geometry_says(mpp):
 
 def test_max_pixels_budget_downscales_everything_together():
     frame = MapFrame.from_bounds(0.0, 0.0, 60.0, 60.0, 0.1)
-    rendered = render_map(np.full((600, 600, 3), BASE, dtype=np.uint8), frame, pose=Pose(30, 30, 55, 1.0),
-                          ground_level_m=50.0, max_pixels=100 * 100)
+    rendered = render_map(
+        np.full((600, 600, 3), BASE, dtype=np.uint8),
+        frame,
+        pose=Pose(30, 30, 55, 1.0),
+        ground_level_m=50.0,
+        max_pixels=100 * 100,
+    )
     width, height = rendered.frame.size_px
     assert rendered.image.shape[:2] == (height, width) and width * height <= 100 * 100
     assert px(rendered, 30.0, 30.0).tolist() == [0, 255, 0]

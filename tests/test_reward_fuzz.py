@@ -9,8 +9,34 @@ import pytest
 from citynav.parsing import parse_completion
 from citynav.rewards import format_reward, goal_accuracy_reward, landmark_iou_reward
 
-NUMBERS = ["1", "-3", "+7", "1e400", "-1e400", "nan", "NaN", "inf", "-inf", "1e6", "1000001", "0.5", ".5", "5.",
-           "1e-300", "99999999999999999999", "١٢", "１２", "۳", "0x10", "1_000", "--1", "1e", "e5", "", " "]
+NUMBERS = [
+    "1",
+    "-3",
+    "+7",
+    "1e400",
+    "-1e400",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e6",
+    "1000001",
+    "0.5",
+    ".5",
+    "5.",
+    "1e-300",
+    "99999999999999999999",
+    "١٢",
+    "１２",
+    "۳",
+    "0x10",
+    "1_000",
+    "--1",
+    "1e",
+    "e5",
+    "",
+    " ",
+]
 TAGS = ["<think>", "</think>", "<answer>", "</answer>", "<think><think>", "</answer></answer>", "<ANSWER>", "< think>"]
 
 
@@ -30,7 +56,11 @@ def _piece(rng):
     if kind == 0:
         return bytes(rng.randrange(256) for _ in range(rng.randrange(40))).decode("latin-1")
     if kind == 1:
-        return "".join(chr(rng.randrange(0x20, 0x2FFFF)) for _ in range(rng.randrange(30)) if not 0xD800 <= rng.randrange(0x10000) < 0xDFFF)
+        return "".join(
+            chr(rng.randrange(0x20, 0x2FFFF))
+            for _ in range(rng.randrange(30))
+            if not 0xD800 <= rng.randrange(0x10000) < 0xDFFF
+        )
     if kind == 2:
         return rng.choice(TAGS)
     if kind == 3:
@@ -73,7 +103,9 @@ def test_rewards_on_ten_thousand_adversarial_completions():
     columns = {
         "target_px": [[rng.uniform(0, 500), rng.uniform(0, 500)] for _ in range(n)],
         "metres_per_pixel": [rng.choice([0.1, 0.5, 1.0]) for _ in range(n)],
-        "landmark_boxes_px": [rng.choice([[], [[10, 20, 30, 40]], [[5, 5, 5, 5], [0, 0, 100, 100]]]) for _ in range(n)],
+        "landmark_boxes_px": [
+            rng.choice([[], [[10, 20, 30, 40]], [[5, 5, 5, 5], [0, 0, 100, 100]]]) for _ in range(n)
+        ],
     }
     goal = goal_accuracy_reward(completions, **columns)
     iou = landmark_iou_reward(completions, **columns)
@@ -87,7 +119,9 @@ def test_rewards_on_ten_thousand_adversarial_completions():
     assert 0 < sum(v > 0 for v in goal) < n and 0 < sum(v > 0 for v in iou) < n and len(set(fmt)) == 5
     for completion in completions[:2000]:
         parsed = parse_completion(completion)
-        assert parsed.target_location is None or all(math.isfinite(v) and abs(v) <= 1e6 for v in parsed.target_location)
+        assert parsed.target_location is None or all(
+            math.isfinite(v) and abs(v) <= 1e6 for v in parsed.target_location
+        )
 
 
 GT = {"target_px": [[100.0, 100.0]], "metres_per_pixel": [0.1], "landmark_boxes_px": [[[10, 20, 30, 40]]]}
@@ -96,15 +130,29 @@ GT = {"target_px": [[100.0, 100.0]], "metres_per_pixel": [0.1], "landmark_boxes_
 @pytest.mark.parametrize(
     "completion, goal, iou, fmt",
     [
-        ('<think>{"landmark_bbox": [10, 20, 30, 40]}</think><answer>{"target_location": [100, 100]}</answer>', 1.0, 1.0, 1.0),
+        (
+            '<think>{"landmark_bbox": [10, 20, 30, 40]}</think><answer>{"target_location": [100, 100]}</answer>',
+            1.0,
+            1.0,
+            1.0,
+        ),
         # 300 px = 30 m away: exp(-1); the box covers half the truth: IoU 0.5
-        ('<think>{"landmark_bbox": [20, 20, 30, 40]}</think><answer>{"target_location": [400, 100]}</answer>',
-         math.exp(-1), 0.5, 1.0),
+        (
+            '<think>{"landmark_bbox": [20, 20, 30, 40]}</think><answer>{"target_location": [400, 100]}</answer>',
+            math.exp(-1),
+            0.5,
+            1.0,
+        ),
         ('<think>x</think><answer>{"target_location": [100, 600]}</answer>', math.exp(-3), 0.0, 0.75),  # 50 m
         ('<answer>{"target_location": [100, 901]}</answer>', 0.0, 0.0, 0.25),  # 80.1 m: past the cutoff
         ('<answer>I do not know</answer><answer>{"target_location": [100, 100]}</answer>', 0.0, 0.0, 0.0),
         ('{"landmark_bbox": [10, 20, 30, 40]} {"target_location": [100, 100]}', 1.0, 1.0, 0.0),  # no blocks at all
-        ('<think>{"landmark_bbox": [30, 40, 10, 20]}</think><answer>{"target_location": [1e400, 1]}</answer>', 0.0, 0.0, 0.75),
+        (
+            '<think>{"landmark_bbox": [30, 40, 10, 20]}</think><answer>{"target_location": [1e400, 1]}</answer>',
+            0.0,
+            0.0,
+            0.75,
+        ),
         ([{"role": "assistant", "content": '<answer>{"target_location": [106, 108]}</answer>'}], 1.0, 0.0, 0.25),
         (None, 0.0, 0.0, 0.0),
     ],

@@ -2,14 +2,23 @@ import math
 
 import pytest
 
-from citynav.rewards import citynav_reward_funcs, format_reward, goal_accuracy, goal_accuracy_reward, landmark_iou_reward
+from citynav.rewards import (
+    citynav_reward_funcs,
+    format_reward,
+    goal_accuracy,
+    goal_accuracy_reward,
+    landmark_iou_reward,
+)
 
 
 def done(box="[10, 20, 30, 40]", location="[100, 100]"):
     return f'<think>{{"landmark_bbox": {box}}}</think><answer>{{"target_location": {location}}}</answer>'
 
 
-@pytest.mark.parametrize("distance_m, expected", [(0, 1.0), (20, 1.0), (30, math.exp(-1)), (50, math.exp(-3)), (80, math.exp(-6)), (80.01, 0.0)])
+@pytest.mark.parametrize(
+    "distance_m, expected",
+    [(0, 1.0), (20, 1.0), (30, math.exp(-1)), (50, math.exp(-3)), (80, math.exp(-6)), (80.01, 0.0)],
+)
 def test_goal_accuracy_shape_in_metres(distance_m, expected):
     assert goal_accuracy(distance_m) == pytest.approx(expected)
 
@@ -61,6 +70,10 @@ def test_composite_set_with_weights():
 
 def test_goal_success_is_logged_through_trl():
     logged = {}
-    goal_accuracy_reward([done(location="[100, 100]"), "x"], target_px=[[100, 100]] * 2, metres_per_pixel=[0.1] * 2,
-                         log_metric=lambda name, value: logged.setdefault(name, value))
+    goal_accuracy_reward(
+        [done(location="[100, 100]"), "x"],
+        target_px=[[100, 100]] * 2,
+        metres_per_pixel=[0.1] * 2,
+        log_metric=lambda name, value: logged.setdefault(name, value),
+    )
     assert logged == {"citynav/goal_success": 0.5}

@@ -80,9 +80,10 @@ def test_draws_are_a_pure_function_of_seed_and_position():
     b.set_epoch(1)
     assert list(a) == list(b)
     # a fresh sampler asked for one chunk gives what the stream gave there
-    assert c.chunk_draw(0, 7).indices.tolist() == GaussianCurriculumSampler(
-        layout(100), d, total_steps=50, seed=4
-    ).chunk_draw(0, 7).indices.tolist()
+    assert (
+        c.chunk_draw(0, 7).indices.tolist()
+        == GaussianCurriculumSampler(layout(100), d, total_steps=50, seed=4).chunk_draw(0, 7).indices.tolist()
+    )
 
 
 def test_gaussian_mean_difficulty_follows_mu():

@@ -29,7 +29,9 @@ def test_every_row_gets_a_difficulty_in_unit_range_and_overlays(setup, tmp_path)
 
 def test_resume_skips_rows_already_scored(setup, tmp_path):
     estimator, dataset, _ = setup
-    (tmp_path / PROGRESS_FILE).write_text("\n".join(json.dumps({"row": i, "difficulty": 0.123}) for i in (0, 1, 2)) + "\n")
+    (tmp_path / PROGRESS_FILE).write_text(
+        "\n".join(json.dumps({"row": i, "difficulty": 0.123}) for i in (0, 1, 2)) + "\n"
+    )
     scored = score_dataset(estimator, dataset, batch_size=2, out_dir=tmp_path)
     assert scored["difficulty"][:3] == [0.123] * 3
     assert all(v != 0.123 for v in scored["difficulty"][3:])
@@ -56,13 +58,44 @@ def test_mask_from_polygon_or_array():
 def test_score_and_plot_commands(setup, tmp_path, capsys):
     _, dataset, path = setup
     dataset.save_to_disk(str(tmp_path / "ds"))
-    main(["score", "--model", str(path), "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "scored"),
-          "--overlays", str(tmp_path / "ov"), "--batch-size", "3"])
+    main(
+        [
+            "score",
+            "--model",
+            str(path),
+            "--dataset",
+            str(tmp_path / "ds"),
+            "--out",
+            str(tmp_path / "scored"),
+            "--overlays",
+            str(tmp_path / "ov"),
+            "--batch-size",
+            "3",
+        ]
+    )
     scored = load_from_disk(str(tmp_path / "scored" / "dataset"))
     assert "difficulty" in scored.column_names and len(list((tmp_path / "ov").glob("*.png"))) == len(dataset)
-    main(["plot", "--dataset", str(tmp_path / "scored" / "dataset"), "--out", str(tmp_path / "plots"), "--steps", "50"])
+    main(
+        ["plot", "--dataset", str(tmp_path / "scored" / "dataset"), "--out", str(tmp_path / "plots"), "--steps", "50"]
+    )
     for name in ("difficulty_distribution.png", "sampling_drift.png"):
         assert (tmp_path / "plots" / name).stat().st_size > 5000
     assert "Scored 6 rows" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p2"), "--difficulty-column", "nope"])
+
+
+def test_cli_speaks_trls_flag_spelling_and_shows_the_subcommands_usage(setup, tmp_path, capsys):
+    from trl_curriculum.cli import parser
+
+    for name, sub in parser()._subparsers._group_actions[0].choices.items():
+        for action in sub._actions:
+            assert action.help, f"trl-curriculum {name} {action.option_strings} has no help"
+    _, dataset, _ = setup
+    dataset.add_column("hardness", [0.1 * i for i in range(len(dataset))]).save_to_disk(str(tmp_path / "ds"))
+    main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p"), "--difficulty_column", "hardness"])
+    assert (tmp_path / "p" / "sampling_drift.png").exists()
+    with pytest.raises(SystemExit):
+        main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p"), "--no_such_flag", "1"])
+    err = capsys.readouterr().err
+    assert "usage: trl-curriculum plot" in err and "unrecognized arguments: --no_such_flag 1" in err

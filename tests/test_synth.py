@@ -48,7 +48,9 @@ def test_difficulty_factors_vary_and_score_orders_tiers(tmp_path):
     assert {f["relations"] for f in factors} == {1, 2, 3}
     for f in factors:
         assert f["score"] == difficulty_score(f)
-    means = [np.mean([e.extra["synth_difficulty"]["score"] for e in data.episodes("train_seen", tier=t)]) for t in TIERS]
+    means = [
+        np.mean([e.extra["synth_difficulty"]["score"] for e in data.episodes("train_seen", tier=t)]) for t in TIERS
+    ]
     assert means[0] < means[1] < means[2]
     descriptions = {e.description for e in episodes}
     assert len(descriptions) > 40 and any(" along " in d or " on " in d or " by " in d for d in descriptions)

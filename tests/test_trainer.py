@@ -64,9 +64,25 @@ def test_none_keeps_trls_repeat_sampler(tmp_path):
     assert trainer.curriculum_sampler is None
 
 
+def test_none_logs_the_trained_difficulty_on_the_curriculum_axis(tmp_path):
+    recorder = StepRecorder()
+    trainer = grpo_trainer(tmp_path, curriculum="none", reward_funcs=recorder, max_steps=4)
+    trainer.train()
+    rank = {row: row / 39 for row in range(40)}  # text_dataset's difficulty rises with the row: rank = row / 39
+    for step, rows in recorder.rows_by_step().items():
+        expected = np.mean([rank[r] for r in rows])
+        assert trainer.curriculum_steps[step]["difficulty_mean"] == pytest.approx(expected)
+    logged = [h for h in trainer.state.log_history if "loss" in h]
+    assert all("curriculum/difficulty_mean" in h and "curriculum/mu" not in h for h in logged)
+
+
 def run_difficulty_means(tmp_path, curriculum, steps=30):
     trainer = grpo_trainer(
-        tmp_path / curriculum, dataset=text_dataset(120), curriculum=curriculum, max_steps=steps, per_device_train_batch_size=4
+        tmp_path / curriculum,
+        dataset=text_dataset(120),
+        curriculum=curriculum,
+        max_steps=steps,
+        per_device_train_batch_size=4,
     )
     trainer.train()
     logged = [h["curriculum/difficulty_mean"] for h in trainer.state.log_history if "curriculum/difficulty_mean" in h]
@@ -109,7 +125,9 @@ def test_difficulty_column_survives_remove_unused_columns(tmp_path):
 
 def test_resume_mid_run_trains_exactly_what_the_uninterrupted_run_trains(tmp_path):
     # 10 rows, 2 unique prompts per step: 5 steps per epoch, so the run crosses epochs and resumes mid-epoch.
-    settings = dict(curriculum="gaussian", max_steps=12, per_device_train_batch_size=4, save_strategy="steps", save_steps=7)
+    settings = dict(
+        curriculum="gaussian", max_steps=12, per_device_train_batch_size=4, save_strategy="steps", save_steps=7
+    )
     full = StepRecorder()
     grpo_trainer(tmp_path / "full", dataset=text_dataset(10), reward_funcs=full, **settings).train()
     checkpoint = tmp_path / "full" / "checkpoint-7"
@@ -133,22 +151,43 @@ def test_resume_refuses_a_checkpoint_from_another_curriculum(tmp_path):
 def test_rloo_trainer_follows_the_curriculum(tmp_path):
     recorder = StepRecorder()
     args = CurriculumRLOOConfig(
-        output_dir=str(tmp_path), use_cpu=True, per_device_train_batch_size=4, num_generations=2,
-        max_completion_length=4, max_steps=4, report_to="none", save_strategy="no", disable_tqdm=True,
-        curriculum="gaussian", logging_steps=1, seed=0, beta=0.0,  # beta > 0 would build a reference model from the hub
+        output_dir=str(tmp_path),
+        use_cpu=True,
+        per_device_train_batch_size=4,
+        num_generations=2,
+        max_completion_length=4,
+        max_steps=4,
+        report_to="none",
+        save_strategy="no",
+        disable_tqdm=True,
+        curriculum="gaussian",
+        logging_steps=1,
+        seed=0,
+        beta=0.0,  # beta > 0 would build a reference model from the hub
     )
     dataset = text_dataset(40)
-    trainer = grpo_trainer(tmp_path, dataset=dataset, reward_funcs=recorder, trainer_cls=CurriculumRLOOTrainer, args=args)
+    trainer = grpo_trainer(
+        tmp_path, dataset=dataset, reward_funcs=recorder, trainer_cls=CurriculumRLOOTrainer, args=args
+    )
     trainer.train()
-    assert recorder.rows_by_step() == expected_rows_by_step(trainer.curriculum_sampler.layout, dataset["difficulty"], 4)
+    assert recorder.rows_by_step() == expected_rows_by_step(
+        trainer.curriculum_sampler.layout, dataset["difficulty"], 4
+    )
     assert any("curriculum/mu" in h for h in trainer.state.log_history)
 
 
 def test_two_processes_train_the_groups_the_one_process_layout_predicts(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     command = [
-        sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29531",
-        str(HERE / "distributed_worker.py"), str(tmp_path),
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        "29531",
+        str(HERE / "distributed_worker.py"),
+        str(tmp_path),
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -168,10 +207,18 @@ def test_two_processes_train_the_groups_the_one_process_layout_predicts(tmp_path
 @pytest.mark.parametrize(
     "dataset, overrides, message",
     [
-        (text_dataset(40).remove_columns("difficulty"), {}, r"no 'difficulty' column .* columns are \['prompt', 'row_id'\]"),
+        (
+            text_dataset(40).remove_columns("difficulty"),
+            {},
+            r"no 'difficulty' column .* columns are \['prompt', 'row_id'\]",
+        ),
         (text_dataset(40, difficulty=[0.1] * 39 + [float("nan")]), {}, "row 39: difficulty nan is not finite"),
         (text_dataset(40, difficulty=[0.5] * 39 + [float("inf")]), {}, "row 39: difficulty inf"),
-        (text_dataset(40, difficulty=[0.5] * 10 + [3.0] * 30), {"curriculum_difficulty_scale": "raw"}, r"row 10: difficulty 3.0 is outside \[0, 1\]"),
+        (
+            text_dataset(40, difficulty=[0.5] * 10 + [3.0] * 30),
+            {"curriculum_difficulty_scale": "raw"},
+            r"row 10: difficulty 3.0 is outside \[0, 1\]",
+        ),
         (text_dataset(1), {}, "1 rows, fewer than the 2 unique prompts"),
     ],
     ids=["missing-column", "nan", "inf", "raw-out-of-range", "too-few-rows"],
@@ -187,8 +234,16 @@ def test_iterable_dataset_is_refused(tmp_path):
         grpo_trainer(tmp_path, dataset=stream, curriculum="gaussian")
 
 
-FLOAT_SETTINGS = ["curriculum_mu0", "curriculum_sigma", "curriculum_power", "curriculum_target_reward",
-                  "curriculum_eta", "curriculum_alpha", "curriculum_reward_ema", "curriculum_online_weight"]
+FLOAT_SETTINGS = [
+    "curriculum_mu0",
+    "curriculum_sigma",
+    "curriculum_power",
+    "curriculum_target_reward",
+    "curriculum_eta",
+    "curriculum_alpha",
+    "curriculum_reward_ema",
+    "curriculum_online_weight",
+]
 
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")], ids=["nan", "inf", "-inf"])

@@ -42,7 +42,9 @@ class AdaptiveMu:
         if not 0 < alpha < math.inf:
             raise ValueError(f"curriculum_alpha must be a finite number > 0, got {alpha}.")
         if not 0.0 < target < 1.0:
-            raise ValueError(f"curriculum_target_reward must lie strictly inside (0, 1) of the normalised reward, got {target}.")
+            raise ValueError(
+                f"curriculum_target_reward must lie strictly inside (0, 1) of the normalised reward, got {target}."
+            )
         self.mu0, self.eta, self.alpha, self.target = float(mu0), float(eta), float(alpha), float(target)
         self.history: list[tuple[int, float]] = []  # (step observed, mu after it)
 
@@ -75,5 +77,8 @@ class AdaptiveMu:
     def load_state_dict(self, state: dict) -> None:
         for key in ("mu0", "eta", "alpha", "target"):
             if float(state[key]) != getattr(self, key):
-                raise ValueError(f"The checkpoint's adaptive curriculum has {key}={state[key]} but this run has {getattr(self, key)}.")
+                raise ValueError(
+                    f"The checkpoint's adaptive curriculum has {key}={state[key]} but this run has "
+                    f"{getattr(self, key)}."
+                )
         self.history = [(int(s), float(m)) for s, m in state["history"]]

@@ -6,29 +6,58 @@ YAML) with ``CurriculumGRPOConfig`` in place of ``GRPOConfig``, so a TRL CLI use
     trl-curriculum grpo --model_name_or_path Qwen/Qwen2.5-0.5B-Instruct --dataset_name my/data \
         --reward_funcs accuracy_reward --curriculum gaussian --difficulty_column difficulty
 
-Rewards: TRL's named ones (``accuracy_reward``, ``reasoning_accuracy_reward``, ``think_format_reward``) or dotted
-import paths; ``--reward_model_name_or_path`` adds a reward model. ``--dataset_name`` may also be a local
-``save_to_disk`` directory or a .json/.jsonl/.csv/.parquet file.
+Rewards: every name TRL's own ``trl grpo`` accepts (``trl_reward_registry``) or dotted import paths;
+``--reward_model_name_or_path`` adds a reward model. ``--dataset_name`` may also be a local ``save_to_disk``
+directory or a .json/.jsonl/.csv/.parquet file.
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
 import os
+import re
 import sys
 from pathlib import Path
 
 
-def reward_function(name: str):
-    """A TRL reward by name, or any ``module.function`` import path."""
-    from trl import rewards
+def trl_reward_registry() -> dict:
+    """The reward functions ``trl grpo`` accepts by name, built as TRL builds them.
 
-    named = {n: getattr(rewards, n) for n in ("accuracy_reward", "reasoning_accuracy_reward", "think_format_reward")}
+    TRL assembles its registry inside ``trl.scripts.grpo.main``, where nothing can import it; the names and the
+    factory arguments it uses are stated in its ``GRPOScriptArguments.reward_funcs`` help, which is read here,
+    so a TRL release that adds a reward adds it here too (``get_soft_overlong_punishment`` is built with the
+    values that help states: ``max_completion_len=1280``, ``soft_punish_cache=256``).
+    """
+    import dataclasses
+
+    from trl import rewards
+    from trl.scripts.grpo import GRPOScriptArguments
+
+    help_text = next(f for f in dataclasses.fields(GRPOScriptArguments) if f.name == "reward_funcs").metadata["help"]
+    registry = {}
+    for match in re.finditer(r"`(\w+)`(?: \(used values are ((?:`\w+=[^`]+`(?:, )?)+)\))?", help_text):
+        name, used = match.group(1), match.group(2)
+        function = getattr(rewards, name, None)
+        if not callable(function):
+            continue
+        if used:
+            kwargs = {k: ast.literal_eval(v) for k, v in re.findall(r"`(\w+)=([^`]+)`", used)}
+            function = function(**kwargs)
+        registry[name] = function
+    return registry
+
+
+def reward_function(name: str):
+    """A reward ``trl grpo`` accepts by name (``trl_reward_registry``), or any ``module.function`` import path."""
+    named = trl_reward_registry()
     if name in named:
         return named[name]
     module, _, attribute = name.rpartition(".")
     if not module:
-        raise ValueError(f"Unknown reward function {name!r}: use one of {sorted(named)} or an import path 'pkg.module.func'.")
+        raise ValueError(
+            f"Unknown reward function {name!r}: use one of {sorted(named)} or an import path 'pkg.module.func'."
+        )
     sys.path.insert(0, os.getcwd())
     try:
         return getattr(importlib.import_module(module), attribute)
@@ -60,7 +89,9 @@ def load_train_dataset(script_args, dataset_args=None):
     elif script_args.dataset_name is None:
         raise ValueError("Give --dataset_name (or a --datasets mixture) to train on.")
     else:
-        loaded = load_named_dataset(script_args.dataset_name, script_args.dataset_config, script_args.dataset_streaming)
+        loaded = load_named_dataset(
+            script_args.dataset_name, script_args.dataset_config, script_args.dataset_streaming
+        )
     if not hasattr(loaded, "keys"):
         return loaded, None
     if script_args.dataset_train_split not in loaded:
@@ -77,8 +108,12 @@ def main(script_args, training_args, model_args, dataset_args):
     funcs += [reward_function(name) for name in script_args.reward_funcs or []]
     if not funcs:
         raise ValueError("Give at least one --reward_funcs (or --reward_model_name_or_path).")
-    init = {"revision": model_args.model_revision, "trust_remote_code": training_args.trust_remote_code,
-            "attn_implementation": model_args.attn_implementation, "dtype": model_args.dtype}
+    init = {
+        "revision": model_args.model_revision,
+        "trust_remote_code": training_args.trust_remote_code,
+        "attn_implementation": model_args.attn_implementation,
+        "dtype": model_args.dtype,
+    }
     training_args.model_init_kwargs = {**init, **(training_args.model_init_kwargs or {})}
     train, evaluation = load_train_dataset(script_args, dataset_args)
     trainer = CurriculumGRPOTrainer(
@@ -92,8 +127,10 @@ def main(script_args, training_args, model_args, dataset_args):
     )
     trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
     trainer.save_model(training_args.output_dir)
-    trainer.accelerator.print(f"Trained {trainer.state.global_step} steps with curriculum={training_args.curriculum!r}; "
-                              f"saved to {training_args.output_dir}")
+    trainer.accelerator.print(
+        f"Trained {trainer.state.global_step} steps with curriculum={training_args.curriculum!r}; "
+        f"saved to {training_args.output_dir}"
+    )
     if training_args.push_to_hub:
         trainer.push_to_hub(dataset_name=script_args.dataset_name)
     return trainer
@@ -105,5 +142,18 @@ def run(argv: list[str]) -> None:
 
     from .trainer import CurriculumGRPOConfig
 
-    parser = TrlParser((GRPOScriptArguments, CurriculumGRPOConfig, ModelConfig, DatasetMixtureConfig), prog="trl-curriculum grpo")
+    # What to train and on what is checked first, from the flags and any --config YAML, before the training
+    # config is built (whose own checks, e.g. bf16 without a GPU, would otherwise speak first).
+    if "-h" not in argv and "--help" not in argv:
+        first = TrlParser((GRPOScriptArguments, ModelConfig, DatasetMixtureConfig), prog="trl-curriculum grpo")
+        script_args, model_args, dataset_args, *_ = first.parse_args_and_config(
+            argv, return_remaining_strings=True, fail_with_unknown_args=False
+        )
+        if model_args.model_name_or_path is None:
+            raise ValueError("Give --model_name_or_path: the model to train (a path or a hub id).")
+        if script_args.dataset_name is None and not dataset_args.datasets:
+            raise ValueError("Give --dataset_name (or a --datasets mixture): the data to train on.")
+    parser = TrlParser(
+        (GRPOScriptArguments, CurriculumGRPOConfig, ModelConfig, DatasetMixtureConfig), prog="trl-curriculum grpo"
+    )
     main(*parser.parse_args_and_config(argv, fail_with_unknown_args=False))

@@ -155,7 +155,9 @@ def build_vl_processor(tokenizer: PreTrainedTokenizerFast, max_image_tokens: int
     from transformers import Qwen2VLImageProcessorPil
 
     image_processor = Qwen2VLImageProcessorPil(min_pixels=4 * 28 * 28, max_pixels=max_image_tokens * 28 * 28)
-    return OfflineQwen2_5_VLProcessor(image_processor=image_processor, tokenizer=tokenizer, chat_template=CHATML_TEMPLATE)
+    return OfflineQwen2_5_VLProcessor(
+        image_processor=image_processor, tokenizer=tokenizer, chat_template=CHATML_TEMPLATE
+    )
 
 
 def build_vl_model(
@@ -174,9 +176,15 @@ def build_vl_model(
     head_dim = hidden_size // num_heads
     half = head_dim // 2
     mrope = [half - 2 * (half // 4), half // 4, half // 4]  # temporal, height, width: sums to head_dim / 2
-    ids = {name: tokenizer.convert_tokens_to_ids(token) for name, token in (
-        ("image_token_id", "<|image_pad|>"), ("video_token_id", "<|video_pad|>"),
-        ("vision_start_token_id", "<|vision_start|>"), ("vision_end_token_id", "<|vision_end|>"))}
+    ids = {
+        name: tokenizer.convert_tokens_to_ids(token)
+        for name, token in (
+            ("image_token_id", "<|image_pad|>"),
+            ("video_token_id", "<|video_pad|>"),
+            ("vision_start_token_id", "<|vision_start|>"),
+            ("vision_end_token_id", "<|vision_end|>"),
+        )
+    }
     config = Qwen2_5_VLConfig(
         text_config={
             "vocab_size": len(tokenizer),
@@ -220,7 +228,9 @@ def tiny_vl(corpus: Iterable[str], cache_dir=None, max_image_tokens: int = 256, 
     keyed by the corpus and the sizes, so later calls (and ``from_pretrained(path)``) load it offline.
     """
     corpus = list(corpus)
-    key = hashlib.sha256(json.dumps([corpus, max_image_tokens, seed, sorted(model_kwargs.items())]).encode()).hexdigest()[:16]
+    key = hashlib.sha256(
+        json.dumps([corpus, max_image_tokens, seed, sorted(model_kwargs.items())]).encode()
+    ).hexdigest()[:16]
     path = Path(cache_dir or TINY_VL_CACHE) / f"tiny-qwen2.5-vl-{key}"
     if not (path / "config.json").exists():
         tokenizer = build_tokenizer(corpus, vocab_size=1024)

@@ -8,6 +8,8 @@ a prompt sets its EMA; later ones move it by ``weight``: ``ema <- (1 - weight) e
 Observations are logged by the step they were made at, so the state "as of step s" can be rebuilt exactly for
 the delayed updates of ``timeline.py``; observations no future draw can need are folded into a base array.
 The same tracker serves ``curriculum="adaptive"`` and the DifficultyCallback's blending: there is one.
+``PassRatePosterior`` beside it is the model-aware curricula's state (``learnability``, ``thompson``): a Beta
+posterior of each prompt's pass rate from the same gathered rewards, logged and delayed the same way.
 """
 
 from __future__ import annotations
@@ -73,8 +75,12 @@ class RewardTracker:
         self.pending = keep
 
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
-        meta = {"weight": self.weight, "last_chunk": self.last_chunk, "folded": self.folded,
-                "pending_steps": [s for s, _, _ in self.pending]}
+        meta = {
+            "weight": self.weight,
+            "last_chunk": self.last_chunk,
+            "folded": self.folded,
+            "pending_steps": [s for s, _, _ in self.pending],
+        }
         arrays = {"tracker_base": self.base}
         for i, (_, indices, rewards) in enumerate(self.pending):
             arrays[f"tracker_indices_{i}"] = indices
@@ -87,8 +93,11 @@ class RewardTracker:
         self.folded = int(meta["folded"])
         self.base = np.asarray(arrays["tracker_base"], dtype=np.float64)
         self.pending = [
-            (int(step), np.asarray(arrays[f"tracker_indices_{i}"], dtype=np.int64),
-             np.asarray(arrays[f"tracker_rewards_{i}"], dtype=np.float64))
+            (
+                int(step),
+                np.asarray(arrays[f"tracker_indices_{i}"], dtype=np.int64),
+                np.asarray(arrays[f"tracker_rewards_{i}"], dtype=np.float64),
+            )
             for i, step in enumerate(meta["pending_steps"])
         ]
 
@@ -102,3 +111,161 @@ def normalise_rewards(rewards, reward_range: tuple[float, float]) -> np.ndarray:
     """Map rewards from ``[low, high]`` onto [0, 1] (clipped); NaN stays NaN."""
     low, high = reward_range
     return np.clip((np.asarray(rewards, dtype=np.float64) - low) / (high - low), 0.0, 1.0)
+
+
+class PassRatePosterior:
+    """Per-prompt Beta posterior of the pass rate, from the group rewards TRL gathers (no extra rollouts).
+
+    Prior: ``Beta(1 + n0 p0, 1 + n0 (1 - p0))`` with ``p0 = 1 - d`` (the prompt's difficulty on the sampler's
+    [0, 1] axis, rounded to ``1 / PRIOR_LEVELS``) and ``n0 = prior_strength`` pseudo-observations; flat
+    ``Beta(1, 1)`` without a difficulty. Evidence: each completion of an observed group adds a success and a
+    failure of weights ``r`` and ``1 - r``, with ``r`` the completion's normalised reward (the default: it needs no
+    threshold and is exactly the pass/fail count for a binary reward) or ``r = 1[reward >= threshold]`` when a
+    ``success_threshold`` is set (partial-credit rewards, where "solved" means a score). A prompt's earlier
+    evidence is multiplied by ``decay`` each time it is observed again (MoPPS's forgetting): the model moves,
+    so old outcomes count less.
+
+    Evidence is kept for observed rows only (sorted sparse arrays), so every operation costs O(observed rows),
+    not O(dataset). Observations are logged by step like ``RewardTracker``'s, for the delayed updates.
+
+    Args:
+        num_rows (`int`): Rows of the training set.
+        prior_strength (`float`, defaults to `2.0`): Pseudo-observations n0 behind the difficulty prior (>= 0).
+        decay (`float`, defaults to `0.8`): Weight of a prompt's earlier evidence when it is observed again.
+        success_threshold (`float` or `None`): Reward (in reward units) at or above which a completion counts as
+            solved; `None`: fractional successes from the normalised reward.
+    """
+
+    PRIOR_LEVELS = 64
+
+    def __init__(
+        self, num_rows: int, prior_strength: float = 2.0, decay: float = 0.8, success_threshold: float | None = None
+    ):
+        if not 0.0 <= prior_strength < float("inf"):
+            raise ValueError(f"curriculum_prior_strength must be a finite number >= 0, got {prior_strength}.")
+        if not 0.0 < decay <= 1.0:
+            raise ValueError(f"curriculum_posterior_decay must lie in (0, 1], got {decay}.")
+        self.num_rows = int(num_rows)
+        self.prior_strength, self.decay = float(prior_strength), float(decay)
+        self.success_threshold = success_threshold
+        self.rows = np.zeros(0, dtype=np.int64)  # folded evidence: sorted observed rows, successes, failures
+        self.successes = np.zeros(0)
+        self.failures = np.zeros(0)
+        self.folded = 0
+        self.pending: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.last_chunk = -1
+
+    # -- the prior ----------------------------------------------------------------------------------------------
+    def prior(self, difficulty: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """``(alpha0, beta0)`` per row from difficulties on [0, 1] (None: flat)."""
+        if difficulty is None:
+            ones = np.ones(self.num_rows)
+            return ones, ones.copy()
+        p0 = np.round((1.0 - np.asarray(difficulty, dtype=np.float64)) * self.PRIOR_LEVELS) / self.PRIOR_LEVELS
+        return 1.0 + self.prior_strength * p0, 1.0 + self.prior_strength * (1.0 - p0)
+
+    # -- evidence -----------------------------------------------------------------------------------------------
+    def outcomes(self, normalised: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(successes, trials)`` per group from ``(groups, generations)`` rewards; NaN completions (every reward
+        function returned None) are not trials."""
+        scored = np.isfinite(normalised)
+        if self.success_threshold is None:
+            wins = np.where(scored, normalised, 0.0)
+        else:
+            wins = np.where(scored, (raw >= self.success_threshold).astype(np.float64), 0.0)
+        return wins.sum(axis=1), scored.sum(axis=1).astype(np.float64)
+
+    def observe(self, step: int, chunk_key: int, indices, successes, trials) -> bool:
+        """Record one chunk's outcomes at ``step``; False when that chunk was already observed (a resumed run)."""
+        if chunk_key <= self.last_chunk:
+            return False
+        self.last_chunk = int(chunk_key)
+        self.pending.append(
+            (
+                int(step),
+                np.asarray(indices, dtype=np.int64),
+                np.asarray(successes, dtype=np.float64),
+                np.asarray(trials, dtype=np.float64),
+            )
+        )
+        return True
+
+    def _apply(self, evidence, indices, successes, trials):
+        rows, wins, losses = evidence
+        keep = trials > 0
+        indices, successes, failures = indices[keep], successes[keep], (trials - successes)[keep]
+        merged = np.union1d(rows, indices)
+        new_wins, new_losses = np.zeros(merged.size), np.zeros(merged.size)
+        at = np.searchsorted(merged, rows)
+        new_wins[at], new_losses[at] = wins, losses
+        at = np.searchsorted(merged, indices)  # a chunk's prompts are distinct: draws are without replacement
+        new_wins[at] = self.decay * new_wins[at] + successes
+        new_losses[at] = self.decay * new_losses[at] + failures
+        return merged, new_wins, new_losses
+
+    def evidence_through(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, successes, failures)`` after every observation made at steps <= ``step`` (sparse, sorted)."""
+        evidence = (self.rows, self.successes, self.failures)
+        for observed, indices, successes, trials in self.pending:
+            if observed <= step:
+                evidence = self._apply(evidence, indices, successes, trials)
+        return evidence
+
+    def through_key(self, step: int) -> int:
+        """An id of ``evidence_through(step)``: how many observations it includes."""
+        return self.folded + sum(1 for entry in self.pending if entry[0] <= step)
+
+    def fold(self, through_step: int) -> None:
+        """Merge observations at steps <= ``through_step`` into the base (no future draw needs them apart)."""
+        keep = []
+        for entry in self.pending:
+            if entry[0] <= through_step:
+                self.rows, self.successes, self.failures = self._apply(
+                    (self.rows, self.successes, self.failures), *entry[1:]
+                )
+                self.folded += 1
+            else:
+                keep.append(entry)
+        self.pending = keep
+
+    # -- checkpoints --------------------------------------------------------------------------------------------
+    def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        meta = {
+            "prior_strength": self.prior_strength,
+            "decay": self.decay,
+            "success_threshold": self.success_threshold,
+            "last_chunk": self.last_chunk,
+            "folded": self.folded,
+            "pending_steps": [entry[0] for entry in self.pending],
+        }
+        arrays = {
+            "posterior_rows": self.rows,
+            "posterior_successes": self.successes,
+            "posterior_failures": self.failures,
+        }
+        for i, (_, indices, successes, trials) in enumerate(self.pending):
+            arrays[f"posterior_indices_{i}"] = indices
+            arrays[f"posterior_wins_{i}"] = successes
+            arrays[f"posterior_trials_{i}"] = trials
+        return meta, arrays
+
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+        for key in ("prior_strength", "decay", "success_threshold"):
+            if meta[key] != getattr(self, key):
+                raise ValueError(
+                    f"The checkpoint's pass-rate posterior has {key}={meta[key]!r} but this run has "
+                    f"{getattr(self, key)!r}: resuming would not continue the same curriculum."
+                )
+        self.last_chunk, self.folded = int(meta["last_chunk"]), int(meta["folded"])
+        self.rows = np.asarray(arrays["posterior_rows"], dtype=np.int64)
+        self.successes = np.asarray(arrays["posterior_successes"], dtype=np.float64)
+        self.failures = np.asarray(arrays["posterior_failures"], dtype=np.float64)
+        self.pending = [
+            (
+                int(step),
+                np.asarray(arrays[f"posterior_indices_{i}"], dtype=np.int64),
+                np.asarray(arrays[f"posterior_wins_{i}"], dtype=np.float64),
+                np.asarray(arrays[f"posterior_trials_{i}"], dtype=np.float64),
+            )
+            for i, step in enumerate(meta["pending_steps"])
+        ]

@@ -19,7 +19,9 @@ from .scales import scale_difficulties  # noqa: E402
 from .schedules import gaussian_probabilities, mu_at_step  # noqa: E402
 
 
-def plot_difficulty_distribution(difficulty: Sequence[float], out_png, bins: int = 40, title: str = "Difficulty of the training set") -> Path:
+def plot_difficulty_distribution(
+    difficulty: Sequence[float], out_png, bins: int = 40, title: str = "Difficulty of the training set"
+) -> Path:
     """Histogram of raw difficulties (and of their rank-normalised values, which is what the sampler sees)."""
     raw = np.asarray(difficulty, dtype=np.float64)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
@@ -35,11 +37,20 @@ def sampling_drift(scaled_difficulty: np.ndarray, mus: Sequence[float], sigma: f
     """``(bins, steps)``: probability mass the Gaussian puts on each difficulty bin at each step."""
     d = np.asarray(scaled_difficulty, dtype=np.float64)
     which = np.minimum((d * bins).astype(int), bins - 1)
-    return np.stack([np.bincount(which, weights=gaussian_probabilities(d, mu, sigma), minlength=bins) for mu in mus], axis=1)
+    return np.stack(
+        [np.bincount(which, weights=gaussian_probabilities(d, mu, sigma), minlength=bins) for mu in mus], axis=1
+    )
 
 
-def plot_sampling_drift(scaled_difficulty, mus: Sequence[float], sigma: float, out_png, sampled_mean: Sequence[float] | None = None,
-                        bins: int = 40, title: str = "Sampling distribution over training") -> Path:
+def plot_sampling_drift(
+    scaled_difficulty,
+    mus: Sequence[float],
+    sigma: float,
+    out_png,
+    sampled_mean: Sequence[float] | None = None,
+    bins: int = 40,
+    title: str = "Sampling distribution over training",
+) -> Path:
     """Heatmap of P(difficulty bin | step) with mu(t) and, when given, the mean difficulty actually trained."""
     drift = sampling_drift(scaled_difficulty, mus, sigma, bins)
     steps = np.arange(len(mus))
@@ -47,7 +58,14 @@ def plot_sampling_drift(scaled_difficulty, mus: Sequence[float], sigma: float, o
     image = ax.imshow(drift, origin="lower", aspect="auto", cmap="viridis", extent=(0, max(len(mus) - 1, 1), 0, 1))
     ax.plot(steps, mus, color="white", lw=2, label="mu(t)")
     if sampled_mean is not None:
-        ax.plot(np.arange(len(sampled_mean)), sampled_mean, color="#ff7f0e", lw=1, alpha=0.9, label="trained difficulty (mean)")
+        ax.plot(
+            np.arange(len(sampled_mean)),
+            sampled_mean,
+            color="#ff7f0e",
+            lw=1,
+            alpha=0.9,
+            label="trained difficulty (mean)",
+        )
     ax.set(xlabel="optimizer step", ylabel="difficulty (sampler's axis)", title=title)
     ax.legend(loc="upper left", fontsize=8)
     fig.colorbar(image, ax=ax, label="probability mass")
@@ -60,8 +78,14 @@ def scheduled_mus(total_steps: int, mu0: float, schedule: str = "linear", power:
     return [mu_at_step(t, total_steps, mu0, schedule, power) for t in range(total_steps)]
 
 
-def plot_curves(curves: dict[str, Sequence[float]], out_png, xlabel: str = "optimizer step", ylabel: str = "", title: str = "",
-                steps: Sequence[float] | None = None) -> Path:
+def plot_curves(
+    curves: dict[str, Sequence[float]],
+    out_png,
+    xlabel: str = "optimizer step",
+    ylabel: str = "",
+    title: str = "",
+    steps: Sequence[float] | None = None,
+) -> Path:
     """Line plot of named series against a shared step axis."""
     fig, ax = plt.subplots(figsize=(6.5, 3.6))
     for name, values in curves.items():

@@ -7,7 +7,9 @@ GRPOTrainer and RLOOTrainer consume it unchanged; what differs is how each chunk
   ``P_i(t) ∝ exp(-(d_i - mu(t))^2 / (2 sigma^2))``, with mu(t) from ``schedules.py``;
 - ``NaiveCurriculumSampler`` (the paper's Naive CL): walks all prompts ranked easy to hard over the run;
 - ``UniformSampler`` (the paper's Random baseline): draws the chunk uniformly without replacement;
-- ``AdaptiveCurriculumSampler``: the Gaussian whose mean follows the observed reward (``adaptive.py``).
+- ``AdaptiveCurriculumSampler``: the Gaussian whose mean follows the observed reward (``adaptive.py``);
+- ``LearnabilitySampler``: draws with ``P_i ∝ p_i (1 - p_i) + floor`` from each prompt's pass-rate posterior;
+- ``ThompsonSampler``: Thompson-samples each prompt's pass rate and takes the prompts nearest a target.
 
 The step t of a chunk comes from its position in the stream (``ChunkLayout.step_of_chunk``), never from the
 trainer's live step counter, because the dataloader prefetches. Every draw is a pure function of
@@ -29,7 +31,7 @@ from torch.utils.data import Sampler
 
 from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
-from .online import RewardTracker, blend
+from .online import PassRatePosterior, RewardTracker, blend
 from .scales import scale_difficulties, validate_difficulties
 from .schedules import gaussian_log_weights, mu_at_step
 from .timeline import DifficultyTimeline
@@ -55,6 +57,8 @@ class ChunkDraw:
         indices (`np.ndarray`): The chunk's unique dataset rows, in stream order.
         difficulty (`np.ndarray` or `None`): Their difficulty on the sampler's [0, 1] scale, when known.
         mu (`float` or `None`): The Gaussian mean used for the draw (Gaussian curricula only).
+        pass_rate (`np.ndarray` or `None`): Posterior mean pass rate of each row (model-aware curricula only).
+        pass_rate_std (`np.ndarray` or `None`): Posterior standard deviation of each row's pass rate.
     """
 
     epoch: int
@@ -63,6 +67,8 @@ class ChunkDraw:
     indices: np.ndarray
     difficulty: np.ndarray | None
     mu: float | None = None
+    pass_rate: np.ndarray | None = None
+    pass_rate_std: np.ndarray | None = None
 
 
 class SortedDifficulty:
@@ -128,7 +134,9 @@ class SortedDifficulty:
         for _ in range(_REJECTION_ROUNDS):
             m = 4 * (k - len(picked)) + 16
             block = np.minimum(np.searchsorted(mass, rng.random(m) * mass[-1], side="right"), mass.size - 1)
-            offset = np.minimum((rng.random(m) * self.block_sizes[block]).astype(np.int64), self.block_sizes[block] - 1)
+            offset = np.minimum(
+                (rng.random(m) * self.block_sizes[block]).astype(np.int64), self.block_sizes[block] - 1
+            )
             pos = self.block_starts[block] + offset
             log_w = gaussian_log_weights(self.sorted[pos], mu, sigma)
             accepted = pos[rng.random(m) < np.exp(log_w - log_bound[block])]
@@ -297,7 +305,15 @@ class CurriculumSampler(Sampler[int]):
         indices, mu = self.draw(key, step, self.total_steps, rng)
         indices = np.asarray(indices, dtype=np.int64)
         difficulty = self.difficulty_at(step)[1][indices] if self.has_difficulty else None
-        draw = ChunkDraw(epoch=epoch, chunk=chunk, step=step, indices=indices, difficulty=difficulty, mu=mu)
+        draw = ChunkDraw(
+            epoch=epoch,
+            chunk=chunk,
+            step=step,
+            indices=indices,
+            difficulty=difficulty,
+            mu=mu,
+            **self.describe(step, indices),
+        )
         self._draws[key] = draw
         while len(self._draws) > _DRAW_CACHE_SIZE:
             self._draws.popitem(last=False)
@@ -307,6 +323,10 @@ class CurriculumSampler(Sampler[int]):
         """Return ``(unique row indices, mu or None)`` for one chunk. Must depend only on its arguments and on
         the curriculum state as of ``step``."""
         raise NotImplementedError
+
+    def describe(self, step: int, indices: np.ndarray) -> dict:
+        """Extra ``ChunkDraw`` fields a curriculum reports about the rows it drew (none by default)."""
+        return {}
 
     # -- checkpoints --------------------------------------------------------------------------------------------
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
@@ -335,7 +355,15 @@ class CurriculumSampler(Sampler[int]):
     def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
         """Restore from ``state_dict``; refuses a state saved for a different stream."""
         mine, _ = self.state_dict()
-        for key in ("strategy", "seed", "difficulty_scale", "num_rows", "update_delay_steps", "online_weight", "layout"):
+        for key in (
+            "strategy",
+            "seed",
+            "difficulty_scale",
+            "num_rows",
+            "update_delay_steps",
+            "online_weight",
+            "layout",
+        ):
             if key in meta and meta[key] != mine[key]:
                 raise ValueError(
                     f"The checkpoint's curriculum state has {key}={meta[key]!r} but this run has {mine[key]!r}: "
@@ -388,7 +416,9 @@ class GaussianCurriculumSampler(CurriculumSampler):
     def draw(self, global_chunk, step, total_steps, rng):
         mu = self.mu(step, total_steps)
         if not math.isfinite(mu):
-            raise RuntimeError(f"The {self.strategy} curriculum's mean is {mu} at step {step}: refusing to draw from it.")
+            raise RuntimeError(
+                f"The {self.strategy} curriculum's mean is {mu} at step {step}: refusing to draw from it."
+            )
         sorted_difficulty = self.index_at(step, SortedDifficulty)
         return sorted_difficulty.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
 
@@ -451,7 +481,287 @@ class NaiveCurriculumSampler(CurriculumSampler):
         return self.index_at(step, _ranking)[start : start + u], None
 
 
+# Datasets up to this size (or whose observed rows are this dense) are drawn by one exact pass over every row;
+# larger ones touch only the observed rows and the prior's precomputed structures.
+_FULL_PASS_ROWS = 1 << 16
+_DENSE_OBSERVED = 0.25
+_THOMPSON_GRID = 4096
+
+
+@dataclass(frozen=True)
+class PriorIndex:
+    """The pass-rate prior of every row and what the draws precompute from it, built once per difficulty
+    version: ``alpha0`` / ``beta0``, learnability weights and their cumulative sums, and the rows grouped by
+    prior (few groups: priors come from ``PassRatePosterior.PRIOR_LEVELS`` levels)."""
+
+    alpha0: np.ndarray
+    beta0: np.ndarray
+    weight0: np.ndarray
+    cumulative0: np.ndarray
+    group_of_row: np.ndarray
+    group_rows: tuple[np.ndarray, ...]
+    group_prior: np.ndarray  # (groups, 2)
+
+
+def _beta_moments(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    total = alpha + beta
+    return alpha / total, np.sqrt(alpha * beta / (total * total * (total + 1.0)))
+
+
+class PassRateSampler(CurriculumSampler):
+    """Base of the model-aware curricula: each prompt's pass-rate posterior as of a step (``PassRatePosterior``:
+    the difficulty prior, updated from the rewards observed at steps <= ``step - update_delay_steps``).
+
+    Args:
+        posterior (`PassRatePosterior`): The per-prompt Beta posterior, fed by the trainer.
+        Other arguments: see ``CurriculumSampler`` (the difficulty is optional: without one the prior is flat).
+    """
+
+    def __init__(self, layout, difficulty=None, *, posterior: PassRatePosterior, **kwargs):
+        self.posterior = posterior
+        super().__init__(layout, difficulty, **kwargs)
+
+    def prior_index(self, step: int) -> PriorIndex:
+        def prior(values: np.ndarray | None) -> PriorIndex:
+            alpha0, beta0 = self.posterior.prior(values)
+            mean0, _ = _beta_moments(alpha0, beta0)
+            weight0 = self.learnability_weight(mean0)
+            pairs, group_of_row = np.unique(np.stack([alpha0, beta0], axis=1), axis=0, return_inverse=True)
+            group_of_row = group_of_row.reshape(-1)
+            order = np.argsort(group_of_row, kind="stable")
+            bounds = np.searchsorted(group_of_row[order], np.arange(len(pairs) + 1))
+            groups = tuple(order[bounds[g] : bounds[g + 1]] for g in range(len(pairs)))
+            return PriorIndex(alpha0, beta0, weight0, np.cumsum(weight0), group_of_row, groups, pairs)
+
+        if not self.has_difficulty:
+            cached = self._indexes.get(("flat-prior",))
+            if cached is None:
+                cached = prior(None)
+                self._remember(("flat-prior",), cached)
+            return cached
+        return self.index_at(step, prior)
+
+    def learnability_weight(self, pass_rate: np.ndarray) -> np.ndarray:
+        return pass_rate * (1.0 - pass_rate)
+
+    def posterior_at(self, step: int) -> tuple[PriorIndex, np.ndarray, np.ndarray, np.ndarray]:
+        """``(prior, observed rows, their alpha, their beta)`` in force at ``step`` (sparse, sorted rows)."""
+        prior = self.prior_index(step)
+        through = step - self.update_delay_steps
+        key = ("posterior", self.posterior.through_key(through), id(prior))
+        cached = self._indexes.get(key)
+        if cached is None:
+            rows, wins, losses = self.posterior.evidence_through(through)
+            cached = (rows, prior.alpha0[rows] + wins, prior.beta0[rows] + losses)
+            self._remember(key, cached)
+        return (prior, *cached)
+
+    def full_alpha_beta(self, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """Every row's posterior parameters (O(rows): for small datasets and tests)."""
+        prior, rows, alpha, beta = self.posterior_at(step)
+        full_alpha, full_beta = prior.alpha0.copy(), prior.beta0.copy()
+        full_alpha[rows], full_beta[rows] = alpha, beta
+        return full_alpha, full_beta
+
+    def describe(self, step, indices):
+        prior, rows, alpha, beta = self.posterior_at(step)
+        a, b = prior.alpha0[indices].copy(), prior.beta0[indices].copy()
+        at = np.searchsorted(rows, indices)
+        seen = (at < rows.size) & (rows[np.minimum(at, max(rows.size - 1, 0))] == indices) if rows.size else at < 0
+        a[seen], b[seen] = alpha[at[seen]], beta[at[seen]]
+        mean, std = _beta_moments(a, b)
+        return {"pass_rate": mean, "pass_rate_std": std}
+
+    def _dense(self, observed: int) -> bool:
+        n = self.layout.num_rows
+        return n <= _FULL_PASS_ROWS or observed > _DENSE_OBSERVED * n
+
+    def state_dict(self):
+        meta, arrays = super().state_dict()
+        meta["posterior"], posterior_arrays = self.posterior.state_dict()
+        arrays.update(posterior_arrays)
+        return meta, arrays
+
+    def load_state_dict(self, meta, arrays):
+        super().load_state_dict(meta, arrays)
+        self.posterior.load_state_dict(meta["posterior"], arrays)
+
+
+class LearnabilitySampler(PassRateSampler):
+    """``curriculum="learnability"``: each chunk without replacement with ``P_i ∝ p_i (1 - p_i) + floor``, p_i
+    the posterior mean pass rate: GRPO's signal from a prompt scales with p (1 - p) (a group solved always or
+    never has zero reward spread), and the floor keeps every prompt reachable.
+
+    The draw is exact sequential sampling without replacement. Large datasets never pay a pass over every row:
+    unobserved rows keep their prior weight, drawn from the prior's cumulative sums by rejection (a row that
+    was observed or already drawn is redrawn), observed rows from their current weights.
+
+    Args:
+        floor (`float`, defaults to `0.01`): The weight floor (> 0), against p (1 - p) <= 0.25.
+        Other arguments: see ``PassRateSampler``.
+    """
+
+    strategy = "learnability"
+
+    def __init__(self, layout, difficulty=None, *, floor: float = 0.01, **kwargs):
+        if not 0.0 < floor < math.inf:
+            raise ValueError(f"curriculum_learnability_floor must be a finite number > 0, got {floor}.")
+        self.floor = float(floor)
+        super().__init__(layout, difficulty, **kwargs)
+
+    def learnability_weight(self, pass_rate):
+        return pass_rate * (1.0 - pass_rate) + self.floor
+
+    def draw(self, global_chunk, step, total_steps, rng):
+        prior, rows, alpha, beta = self.posterior_at(step)
+        k = self.layout.prompts_per_chunk
+        weight = self.learnability_weight(_beta_moments(alpha, beta)[0])
+        if self._dense(rows.size):
+            full = prior.weight0.copy()
+            full[rows] = weight
+            keys = np.log(full) + rng.gumbel(size=full.size)
+            top = np.argpartition(-keys, k - 1)[:k]
+            return top[np.argsort(-keys[top], kind="stable")], None
+        return self._sparse_draw(prior, rows, weight, k, rng), None
+
+    def _sparse_draw(self, prior: PriorIndex, rows: np.ndarray, weight: np.ndarray, k: int, rng) -> np.ndarray:
+        observed_weight = weight.copy()
+        prior_mass = prior.cumulative0[-1] - prior.weight0[rows].sum()
+        picked: list[int] = []
+        taken: set[int] = set()
+        while len(picked) < k:
+            observed_mass = observed_weight.sum()
+            if rng.random() * (prior_mass + observed_mass) < observed_mass:
+                position = int(np.searchsorted(np.cumsum(observed_weight), rng.random() * observed_mass, "right"))
+                position = min(position, rows.size - 1)
+                row = int(rows[position])
+                observed_weight[position] = 0.0
+            else:
+                while True:  # a prior-weighted row that is neither observed nor drawn: rejection
+                    row = int(np.searchsorted(prior.cumulative0, rng.random() * prior.cumulative0[-1], "right"))
+                    row = min(row, prior.cumulative0.size - 1)
+                    at = int(np.searchsorted(rows, row))
+                    if row not in taken and not (at < rows.size and rows[at] == row):
+                        break
+                prior_mass -= prior.weight0[row]
+            taken.add(row)
+            picked.append(row)
+        return np.asarray(picked, dtype=np.int64)
+
+
+class ThompsonSampler(PassRateSampler):
+    """``curriculum="thompson"`` (MoPPS-style): per chunk, ``theta_i ~ Beta(alpha_i, beta_i)`` from the chunk's own
+    generator, then the k prompts whose theta lies nearest ``target`` (default 0.5, where p (1 - p) peaks).
+
+    Large datasets never sample every row: rows sharing a prior are exchangeable, so the k nearest thetas of a
+    group of n unobserved rows are drawn as order statistics (the k smallest of n uniforms, mapped through the
+    inverse CDF of |theta - target|, tabulated on a grid of ``_THOMPSON_GRID`` points once per prior) and put
+    on k random rows of the group; observed rows are sampled one by one.
+
+    Args:
+        target (`float`, defaults to `0.5`): The pass rate aimed at, in (0, 1).
+        Other arguments: see ``PassRateSampler``.
+    """
+
+    strategy = "thompson"
+
+    def __init__(self, layout, difficulty=None, *, target: float = 0.5, **kwargs):
+        if not 0.0 < target < 1.0:
+            raise ValueError(f"curriculum_target_pass_rate must lie strictly inside (0, 1), got {target}.")
+        self.target = float(target)
+        super().__init__(layout, difficulty, **kwargs)
+
+    def draw(self, global_chunk, step, total_steps, rng):
+        prior, rows, alpha, beta = self.posterior_at(step)
+        k = self.layout.prompts_per_chunk
+        if self._dense(rows.size):
+            full_alpha, full_beta = prior.alpha0.copy(), prior.beta0.copy()
+            full_alpha[rows], full_beta[rows] = alpha, beta
+            distance = np.abs(rng.beta(full_alpha, full_beta) - self.target)
+            top = np.argpartition(distance, k - 1)[:k]
+            return top[np.argsort(distance[top], kind="stable")], None
+        candidates = [(np.abs(rng.beta(alpha, beta) - self.target), rows)]
+        observed_per_group = np.bincount(prior.group_of_row[rows], minlength=len(prior.group_rows))
+        curves = self._distance_curves(step, prior)
+        for group, members in enumerate(prior.group_rows):
+            free = members.size - int(observed_per_group[group])
+            m = min(k, free)
+            if m == 0:
+                continue
+            uniforms = _smallest_uniforms(free, m, rng)
+            grid, cdf = curves[group]
+            distances = np.interp(uniforms, cdf, grid)
+            candidates.append((distances, _free_rows(members, rows, m, rng)))
+        distance = np.concatenate([d for d, _ in candidates])
+        row_ids = np.concatenate([r for _, r in candidates])
+        top = np.argsort(distance, kind="stable")[:k]
+        return row_ids[top], None
+
+    def _distance_curves(self, step, prior: PriorIndex):
+        key = ("thompson-curves", id(prior), self.target)
+        cached = self._indexes.get(key)
+        if cached is None:
+            cached = [_distance_cdf(a, b, self.target) for a, b in prior.group_prior]
+            self._remember(key, cached)
+        return cached
+
+    def state_dict(self):
+        meta, arrays = super().state_dict()
+        meta["target"] = self.target
+        return meta, arrays
+
+
+def _distance_cdf(alpha: float, beta: float, target: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(r, P(|theta - target| <= r))`` on a grid, theta ~ Beta(alpha, beta) with alpha, beta >= 1 (a bounded
+    density, integrated by the trapezoid rule)."""
+    x = np.linspace(0.0, 1.0, _THOMPSON_GRID + 1)
+    inner = x[1:-1]
+    log_pdf = np.full(x.size, -np.inf)
+    log_pdf[1:-1] = (alpha - 1) * np.log(inner) + (beta - 1) * np.log1p(-inner)
+    if alpha == 1.0:
+        log_pdf[0] = 0.0
+    if beta == 1.0:
+        log_pdf[-1] = 0.0
+    pdf = np.exp(log_pdf - log_pdf.max())
+    cdf = np.concatenate([[0.0], np.cumsum((pdf[1:] + pdf[:-1]) / 2.0)])
+    cdf /= cdf[-1]
+    r = np.linspace(0.0, max(target, 1.0 - target), _THOMPSON_GRID + 1)
+    within = np.interp(target + r, x, cdf, right=1.0) - np.interp(target - r, x, cdf, left=0.0)
+    return r, np.maximum.accumulate(within)
+
+
+def _smallest_uniforms(n: int, m: int, rng) -> np.ndarray:
+    """The m smallest of n independent U(0, 1) values, in order (sequential order statistics)."""
+    out = np.empty(m)
+    previous = 0.0
+    for j in range(m):
+        previous = 1.0 - (1.0 - previous) * rng.random() ** (1.0 / (n - j))
+        out[j] = previous
+    return out
+
+
+def _free_rows(members: np.ndarray, observed: np.ndarray, m: int, rng) -> np.ndarray:
+    """m distinct rows of a prior group, uniformly among those not yet observed (rejection: most are free)."""
+    picked: list[int] = []
+    taken: set[int] = set()
+    while len(picked) < m:
+        row = int(members[int(rng.integers(members.size))])
+        at = int(np.searchsorted(observed, row))
+        if row in taken or (at < observed.size and observed[at] == row):
+            continue
+        taken.add(row)
+        picked.append(row)
+    return np.asarray(picked, dtype=np.int64)
+
+
 SAMPLERS = {
     cls.strategy: cls
-    for cls in (UniformSampler, GaussianCurriculumSampler, NaiveCurriculumSampler, AdaptiveCurriculumSampler)
+    for cls in (
+        UniformSampler,
+        GaussianCurriculumSampler,
+        NaiveCurriculumSampler,
+        AdaptiveCurriculumSampler,
+        LearnabilitySampler,
+        ThompsonSampler,
+    )
 }

@@ -90,3 +90,22 @@ def scale_difficulties(difficulty: np.ndarray, scale: str) -> np.ndarray:
     if scale == "minmax":
         return minmax_scale(difficulty)
     raise ValueError(f"Unknown difficulty scale {scale!r}; expected one of {DIFFICULTY_SCALES}.")
+
+
+def scale_like_column(values, column: np.ndarray, scale: str) -> np.ndarray:
+    """``values`` (entries of ``column``) put on the [0, 1] axis ``scale_difficulties(column, scale)`` gives the
+    whole column, without knowing their rows: what a batch without row indices (TRL's own sampler) needs."""
+    v = np.asarray(values, dtype=np.float64)
+    col = np.asarray(column, dtype=np.float64)
+    if scale == "raw":
+        return v
+    if scale == "minmax":
+        low, high = col.min(), col.max()
+        return np.full_like(v, 0.5) if high == low else (v - low) / (high - low)
+    if scale == "rank":
+        if col.size <= 1:
+            return np.zeros_like(v)
+        ordered = np.sort(col)
+        left, right = np.searchsorted(ordered, v, "left"), np.searchsorted(ordered, v, "right")
+        return (left + right - 1) / 2.0 / (col.size - 1)  # the mean rank of the value's ties, as rank_scale
+    raise ValueError(f"Unknown difficulty scale {scale!r}; expected one of {DIFFICULTY_SCALES}.")

@@ -68,8 +68,11 @@ class DifficultyTimeline:
 
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
         """``(json-able metadata, arrays)``."""
-        meta = {"effective_steps": [v.effective_step for v in self.versions], "next_version": self._next_version,
-                "versions": [v.version for v in self.versions]}
+        meta = {
+            "effective_steps": [v.effective_step for v in self.versions],
+            "next_version": self._next_version,
+            "versions": [v.version for v in self.versions],
+        }
         return meta, {f"timeline_{i}": v.values for i, v in enumerate(self.versions)}
 
     def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:

@@ -19,6 +19,7 @@ is TRL's, with three small additions around it:
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 from dataclasses import dataclass, field
@@ -31,12 +32,15 @@ from trl import GRPOConfig, GRPOTrainer, RLOOConfig, RLOOTrainer
 
 from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
-from .online import RewardTracker, normalise_rewards
+from .online import PassRatePosterior, RewardTracker, normalise_rewards
 from .samplers import SAMPLERS, ChunkDraw, CurriculumSampler
-from .scales import DIFFICULTY_SCALES
+from .scales import DIFFICULTY_SCALES, scale_like_column, validate_difficulties
 from .schedules import SCHEDULES
 
-CURRICULA = ("none", "uniform", "naive", "gaussian", "adaptive")
+logger = logging.getLogger(__name__)
+
+CURRICULA = ("none", "uniform", "naive", "gaussian", "adaptive", "learnability", "thompson")
+MODEL_AWARE = ("learnability", "thompson")
 CURRICULUM_STATE_NAME = "curriculum_state.json"
 CURRICULUM_ARRAYS_NAME = "curriculum_state.npz"
 
@@ -54,7 +58,9 @@ class CurriculumArguments:
     Args:
         curriculum (`str`, *optional*, defaults to `"none"`):
             How each step's prompts are chosen: `"gaussian"` (SA-GCS), `"adaptive"` (the same Gaussian, its mean
-            driven by the observed reward), `"naive"` (ranked easy to hard over the run), `"uniform"` (random
+            driven by the observed reward), `"learnability"` (P proportional to p (1 - p) + floor, p each prompt's
+            posterior pass rate), `"thompson"` (per chunk, the prompts whose Thompson-sampled pass rate lies nearest
+            `curriculum_target_pass_rate`), `"naive"` (ranked easy to hard over the run), `"uniform"` (random
             chunks, the paper's Random baseline) or `"none"` (TRL's own sampler).
         difficulty_column (`str`, *optional*, defaults to `"difficulty"`):
             Dataset column with one difficulty per row (higher is harder). Read from the training dataset even when
@@ -86,6 +92,21 @@ class CurriculumArguments:
             Adaptive only: sensitivity, mu += eta * tanh(alpha * (reward - target)) (normalised reward).
         curriculum_reward_ema (`float`, *optional*, defaults to `0.3`):
             Weight of a prompt's newest group reward in its EMA, in (0, 1].
+        curriculum_prior_strength (`float`, *optional*, defaults to `2.0`):
+            Learnability/Thompson: pseudo-observations n0 behind each prompt's prior
+            Beta(1 + n0 p0, 1 + n0 (1 - p0)), p0 = 1 - difficulty on the [0, 1] axis (use
+            `curriculum_difficulty_scale="raw"` for a pass-rate difficulty); flat without a difficulty column.
+        curriculum_posterior_decay (`float`, *optional*, defaults to `0.8`):
+            Learnability/Thompson: a prompt's earlier outcomes are multiplied by this each time it is observed
+            again (the model moves), in (0, 1]; 1 keeps every outcome.
+        curriculum_success_threshold (`float` or `None`, *optional*, defaults to `None`):
+            Learnability/Thompson: total reward (reward units) at or above which a completion counts as solved.
+            `None` (default): each completion's reward normalised by `curriculum_reward_range` is a fractional
+            success, which needs no threshold and is exactly pass/fail for a binary reward.
+        curriculum_learnability_floor (`float`, *optional*, defaults to `0.01`):
+            Learnability: the floor eps of P proportional to p (1 - p) + eps (> 0), so no prompt is starved.
+        curriculum_target_pass_rate (`float`, *optional*, defaults to `0.5`):
+            Thompson: the pass rate the chosen prompts' sampled theta lies nearest, in (0, 1).
         curriculum_online_weight (`float`, *optional*, defaults to `0.0`):
             Weight of the online difficulty (1 - reward EMA) blended into the static difficulty for prompts seen
             so far; 0 keeps the static difficulty.
@@ -95,7 +116,9 @@ class CurriculumArguments:
         default="none",
         metadata={
             "help": "How each step's prompts are chosen: 'gaussian' (SA-GCS), 'adaptive' (Gaussian whose mean follows "
-            "the observed reward), 'naive' (ranked easy to hard), 'uniform' (random chunks) or 'none' (TRL's sampler).",
+            "the observed reward), 'learnability' (P ~ p(1-p) of each prompt's pass-rate posterior), 'thompson' "
+            "(Thompson-sampled pass rates nearest a target), 'naive' (ranked easy to hard), 'uniform' (random "
+            "chunks) or 'none' (TRL's sampler).",
             "choices": list(CURRICULA),
         },
     )
@@ -129,8 +152,10 @@ class CurriculumArguments:
 
     curriculum_update_delay_steps: int | None = field(
         default=None,
-        metadata={"help": "Steps between a curriculum state change and the first draw it affects (covers prefetch). "
-                  "None: derived from the dataloader settings."},
+        metadata={
+            "help": "Steps between a curriculum state change and the first draw it affects (covers prefetch). "
+            "None: derived from the dataloader settings."
+        },
     )
     curriculum_reward_range: list[float] = field(
         default_factory=lambda: [0.0, 1.0],
@@ -140,10 +165,33 @@ class CurriculumArguments:
         default=None,
         metadata={"help": "Adaptive: total reward the mean aims for (reward units); None = middle of the range."},
     )
-    curriculum_eta: float = field(default=0.05, metadata={"help": "Adaptive: largest move of mu per observation (> 0)."})
+    curriculum_eta: float = field(
+        default=0.05, metadata={"help": "Adaptive: largest move of mu per observation (> 0)."}
+    )
     curriculum_alpha: float = field(default=2.0, metadata={"help": "Adaptive: tanh sensitivity (> 0)."})
     curriculum_reward_ema: float = field(
         default=0.3, metadata={"help": "Weight of a prompt's newest group reward in its EMA, in (0, 1]."}
+    )
+    curriculum_prior_strength: float = field(
+        default=2.0,
+        metadata={"help": "Learnability/Thompson: pseudo-observations behind the prior p0 = 1 - difficulty (>= 0)."},
+    )
+    curriculum_posterior_decay: float = field(
+        default=0.8,
+        metadata={"help": "Learnability/Thompson: weight of a prompt's earlier outcomes when it is observed again."},
+    )
+    curriculum_success_threshold: float | None = field(
+        default=None,
+        metadata={
+            "help": "Learnability/Thompson: total reward at or above which a completion counts as solved; "
+            "None: the normalised reward is a fractional success."
+        },
+    )
+    curriculum_learnability_floor: float = field(
+        default=0.01, metadata={"help": "Learnability: weight floor added to p (1 - p), so no prompt is starved."}
+    )
+    curriculum_target_pass_rate: float = field(
+        default=0.5, metadata={"help": "Thompson: the sampled pass rate the chosen prompts lie nearest, in (0, 1)."}
     )
     curriculum_online_weight: float = field(
         default=0.0,
@@ -166,8 +214,11 @@ class CurriculumArguments:
         _check_float("curriculum_mu0", self.curriculum_mu0, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
         _check_float("curriculum_power", self.curriculum_power, "> 0", lambda v: v > 0)
         reward_range = list(self.curriculum_reward_range)
-        if len(reward_range) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in reward_range) \
-                or not reward_range[0] < reward_range[1]:
+        if (
+            len(reward_range) != 2
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in reward_range)
+            or not reward_range[0] < reward_range[1]
+        ):
             raise ValueError(
                 f"curriculum_reward_range must be [low, high] of finite numbers with low < high, got {reward_range}."
             )
@@ -183,6 +234,12 @@ class CurriculumArguments:
         _check_float("curriculum_alpha", self.curriculum_alpha, "> 0", lambda v: v > 0)
         _check_float("curriculum_reward_ema", self.curriculum_reward_ema, "in (0, 1]", lambda v: 0.0 < v <= 1.0)
         _check_float("curriculum_online_weight", self.curriculum_online_weight, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
+        _check_float("curriculum_prior_strength", self.curriculum_prior_strength, ">= 0", lambda v: v >= 0)
+        _check_float("curriculum_posterior_decay", self.curriculum_posterior_decay, "in (0, 1]", lambda v: 0 < v <= 1)
+        _check_float("curriculum_learnability_floor", self.curriculum_learnability_floor, "> 0", lambda v: v > 0)
+        _check_float("curriculum_target_pass_rate", self.curriculum_target_pass_rate, "in (0, 1)", lambda v: 0 < v < 1)
+        if self.curriculum_success_threshold is not None:
+            _check_float("curriculum_success_threshold", self.curriculum_success_threshold, "finite", lambda v: True)
         if self.curriculum_update_delay_steps is not None and self.curriculum_update_delay_steps < 1:
             raise ValueError(f"curriculum_update_delay_steps must be >= 1, got {self.curriculum_update_delay_steps}.")
         super().__post_init__()
@@ -232,11 +289,32 @@ class CurriculumTrainerMixin:
         self.curriculum_tracker: RewardTracker | None = None
         self._curriculum_position: tuple[int, int] | None = None
         self._curriculum_chunk: ChunkDraw | None = None
+        # What each optimizer step trained, exactly (TRL's logged metrics are averages over a logging window).
+        self.curriculum_steps: dict[int, dict[str, float]] = {}
+        self._baseline_difficulty: np.ndarray | None = None
         if self.args.curriculum != "none":
             self.curriculum_sampler = self._build_curriculum_sampler()
             for callback in self.callback_handler.callbacks:
                 if hasattr(callback, "bind_curriculum_trainer"):
                     callback.bind_curriculum_trainer(self)
+        else:
+            self._baseline_difficulty = self._difficulty_for_logging()
+
+    def _difficulty_for_logging(self) -> np.ndarray | None:
+        """With curriculum='none', the difficulty column (when there is a valid one), so the run logs the same
+        difficulty panels as a curriculum run; TRL's sampler is left as it is whatever the column holds."""
+        columns = getattr(self.train_dataset, "column_names", None) or []
+        if self.args.difficulty_column not in columns:
+            return None
+        try:
+            return validate_difficulties(
+                self.train_dataset[self.args.difficulty_column],
+                self.args.difficulty_column,
+                self.args.curriculum_difficulty_scale,
+            )
+        except ValueError as error:
+            logger.warning("curriculum='none': not logging difficulty (%s)", error)
+            return None
 
     # -- the sampler --------------------------------------------------------------------------------------------
     def _curriculum_layout(self) -> ChunkLayout:
@@ -272,7 +350,8 @@ class CurriculumTrainerMixin:
         layout = self._curriculum_layout()
         columns = getattr(self.train_dataset, "column_names", None) or []
         # uniform draws ignore difficulty (it is only logged), and a DifficultyCallback scores a missing column
-        optional = args.curriculum == "uniform" or self._difficulty_deferred()
+        # (model-aware curricula start from a flat prior without one)
+        optional = args.curriculum in ("uniform", *MODEL_AWARE) or self._difficulty_deferred()
         if optional and args.difficulty_column not in columns:
             difficulty = None
         else:
@@ -295,9 +374,22 @@ class CurriculumTrainerMixin:
             kwargs.update(sigma=args.curriculum_sigma)
         if args.curriculum == "gaussian":
             kwargs.update(mu0=args.curriculum_mu0, schedule=args.curriculum_schedule, power=args.curriculum_power)
+        if args.curriculum in MODEL_AWARE:
+            kwargs["posterior"] = PassRatePosterior(
+                layout.num_rows,
+                prior_strength=args.curriculum_prior_strength,
+                decay=args.curriculum_posterior_decay,
+                success_threshold=args.curriculum_success_threshold,
+            )
+        if args.curriculum == "learnability":
+            kwargs["floor"] = args.curriculum_learnability_floor
+        if args.curriculum == "thompson":
+            kwargs["target"] = args.curriculum_target_pass_rate
         if args.curriculum == "adaptive":
             kwargs["controller"] = AdaptiveMu(
-                mu0=args.curriculum_mu0, eta=args.curriculum_eta, alpha=args.curriculum_alpha,
+                mu0=args.curriculum_mu0,
+                eta=args.curriculum_eta,
+                alpha=args.curriculum_alpha,
                 target=args.normalised_target_reward,
             )
         return SAMPLERS[args.curriculum](layout, difficulty, **kwargs)
@@ -332,15 +424,31 @@ class CurriculumTrainerMixin:
         return draw
 
     def _prepare_inputs(self, generation_batch):
-        if self.curriculum_sampler is not None and self.model.training:
-            self._curriculum_chunk = self._current_chunk()
-            self._log_curriculum(self._curriculum_chunk)
+        if self.model.training:
+            if self.curriculum_sampler is not None:
+                self._curriculum_chunk = self._current_chunk()
+                draw = self._curriculum_chunk
+                self._log_curriculum(draw.step, draw.mu, draw.difficulty, draw.pass_rate, draw.pass_rate_std)
+            elif self._baseline_difficulty is not None:
+                self._log_baseline_difficulty(generation_batch)
         return super()._prepare_inputs(generation_batch)
+
+    def _log_baseline_difficulty(self, rows) -> None:
+        """curriculum='none': the difficulty of this rank's rows of the batch, on the curriculum's [0, 1] axis."""
+        column = self.args.difficulty_column
+        if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) and column in r for r in rows):
+            return
+        values = scale_like_column(
+            [r[column] for r in rows], self._baseline_difficulty, self.args.curriculum_difficulty_scale
+        )
+        step = self.state.global_step
+        self._log_curriculum(step, None, values)
 
     # -- what training observes ---------------------------------------------------------------------------------
     def _calculate_rewards(self, inputs, prompts, completions, completion_ids_list):
         rewards_per_func = super()._calculate_rewards(inputs, prompts, completions, completion_ids_list)
-        if self.curriculum_tracker is not None and self.model.training and self._curriculum_chunk is not None:
+        learns = self.curriculum_tracker is not None or hasattr(self.curriculum_sampler, "posterior")
+        if learns and self.model.training and self._curriculum_chunk is not None:
             self._observe(rewards_per_func)
         return rewards_per_func
 
@@ -352,10 +460,12 @@ class CurriculumTrainerMixin:
         unscorable = torch.isnan(rewards).all(dim=1)
         total = (rewards * weights).nansum(dim=1)
         total[unscorable] = float("nan")
-        groups = normalise_rewards(total.numpy(), self.args.curriculum_reward_range).reshape(-1, self.num_generations)
+        raw = total.numpy().reshape(-1, self.num_generations)
+        groups = normalise_rewards(raw, self.args.curriculum_reward_range)
         if groups.shape[0] != len(chunk.indices):
             raise RuntimeError(
-                f"Got rewards for {groups.shape[0]} prompt groups while the curriculum's chunk holds {len(chunk.indices)} "
+                f"Got rewards for {groups.shape[0]} prompt groups while the curriculum's chunk holds "
+                f"{len(chunk.indices)} "
                 "prompts: the trainer's batches no longer follow the sampler's layout."
             )
         scored = np.isfinite(groups)
@@ -364,25 +474,52 @@ class CurriculumTrainerMixin:
         sampler = self.curriculum_sampler
         sampler.check_not_drawn(chunk.step + sampler.update_delay_steps, f"The rewards observed at step {chunk.step}")
         key = sampler.layout.global_chunk(chunk.epoch, chunk.chunk)
-        if not self.curriculum_tracker.observe(chunk.step, key, chunk.indices, group_means):
-            return  # a resumed run regenerating its first chunk: already observed before the checkpoint
+        tracker, posterior = self.curriculum_tracker, getattr(sampler, "posterior", None)
+        # False for both when a resumed run regenerates its first chunk: observed before the checkpoint
+        fresh = tracker is not None and tracker.observe(chunk.step, key, chunk.indices, group_means)
+        if posterior is not None:
+            successes, trials = posterior.outcomes(groups, raw)
+            fresh = posterior.observe(chunk.step, key, chunk.indices, successes, trials) or fresh
+        if not fresh:
+            return
         controller = getattr(sampler, "controller", None)
         if controller is not None:
             finite = group_means[np.isfinite(group_means)]
             controller.observe(chunk.step, float(finite.mean()) if finite.size else float("nan"))
         completed = self.state.global_step
-        self.curriculum_tracker.fold(completed - sampler.update_delay_steps)
+        for state in (tracker, posterior):
+            if state is not None:
+                state.fold(completed - sampler.update_delay_steps)
         sampler.timeline.prune(completed)
 
-    def _log_curriculum(self, draw: ChunkDraw) -> None:
+    def _log_curriculum(
+        self,
+        step: int,
+        mu: float | None,
+        difficulty: np.ndarray | None,
+        pass_rate: np.ndarray | None = None,
+        pass_rate_std: np.ndarray | None = None,
+    ) -> None:
         # One entry per micro-batch: TRL averages a logging window's entries, which weights each chunk by the
-        # micro-steps it trains, and every logged step carries the keys even when it generates nothing.
+        # micro-steps it trains, and every logged step carries the keys even when it generates nothing. The
+        # exact per-step values go to ``curriculum_steps`` (first micro-batch of the step) for reports.
         metrics = self._metrics["train"]
-        if draw.mu is not None:
-            metrics["curriculum/mu"].append(draw.mu)
-        if draw.difficulty is not None:
-            metrics["curriculum/difficulty_mean"].append(float(np.mean(draw.difficulty)))
-            metrics["curriculum/difficulty_std"].append(float(np.std(draw.difficulty)))
+        record = {}
+        if mu is not None:
+            metrics["curriculum/mu"].append(mu)
+            record["mu"] = float(mu)
+        if difficulty is not None:
+            record["difficulty_mean"] = float(np.mean(difficulty))
+            record["difficulty_std"] = float(np.std(difficulty))
+            metrics["curriculum/difficulty_mean"].append(record["difficulty_mean"])
+            metrics["curriculum/difficulty_std"].append(record["difficulty_std"])
+        if pass_rate is not None:  # the posterior's mean and spread over the prompts trained at the step
+            record["pass_rate_mean"] = float(np.mean(pass_rate))
+            record["pass_rate_std"] = float(np.mean(pass_rate_std))
+            metrics["curriculum/pass_rate_mean"].append(record["pass_rate_mean"])
+            metrics["curriculum/pass_rate_std"].append(record["pass_rate_std"])
+        if record:
+            self.curriculum_steps.setdefault(int(step), record)
 
     # -- checkpoints --------------------------------------------------------------------------------------------
     def _save_checkpoint(self, model, trial):

@@ -1,7 +1,9 @@
-"""The Semantic-Aware Difficulty Estimator (SA-DE): cross-modal attention heatmaps and Soft-IoU difficulties."""
+"""Difficulty estimators: SA-DE (cross-modal attention heatmaps and Soft-IoU, for vision-language data) and the
+pass rate of a model's own samples (``pass_rate.py``, for any data a reward function scores)."""
 
 from .attention import AttentionProbe, QwenVLAdapter, VLMAdapter, adapter_for, capture_attention, layer_weights
 from .callback import DifficultyCallback
+from .pass_rate import score_pass_rate
 from .scorer import DifficultyEstimator, Heatmap, score_dataset
 from .soft_iou import difficulty, soft_iou
 
@@ -17,5 +19,6 @@ __all__ = [
     "difficulty",
     "layer_weights",
     "score_dataset",
+    "score_pass_rate",
     "soft_iou",
 ]

@@ -189,7 +189,9 @@ def capture_attention(model, probe: AttentionProbe, adapter: VLMAdapter | None =
     name = f"sade_probe+{original}+{eager.__module__.rsplit('.', 1)[-1]}"
     if name not in ALL_ATTENTION_FUNCTIONS._global_mapping:
         ALL_ATTENTION_FUNCTIONS.register(name, _probe_attention(original, eager))
-        mask = ALL_MASK_ATTENTION_FUNCTIONS._global_mapping.get(original, ALL_MASK_ATTENTION_FUNCTIONS._global_mapping["sdpa"])
+        mask = ALL_MASK_ATTENTION_FUNCTIONS._global_mapping.get(
+            original, ALL_MASK_ATTENTION_FUNCTIONS._global_mapping["sdpa"]
+        )
         ALL_MASK_ATTENTION_FUNCTIONS.register(name, mask)
     config._attn_implementation = name
     _ACTIVE.append(probe)

@@ -48,8 +48,12 @@ class DifficultyCallback(TrainerCallback):
             raise ValueError(f"rescore_every_steps must be >= 1, got {rescore_every_steps}.")
         self.rescore_every_steps = rescore_every_steps
         self.batch_size = batch_size
-        self.columns = {"image_column": image_column, "prompt_column": prompt_column, "target_column": target_column,
-                        "mask_column": mask_column}
+        self.columns = {
+            "image_column": image_column,
+            "prompt_column": prompt_column,
+            "target_column": target_column,
+            "mask_column": mask_column,
+        }
         self.fusion = {"layer_fusion": layer_fusion, "last_k": last_k, "layer": layer}
         self.trainer = None
         self.scores: list[tuple[int, list[float]]] = []  # (global step when scored, difficulties): for plots
@@ -73,8 +77,13 @@ class DifficultyCallback(TrainerCallback):
         per_rank = -(-per_rank // self.batch_size) * self.batch_size  # whole batches, the same count on every rank
         mine = rows[rank * per_rank : (rank + 1) * per_rank]
         padded = mine + [mine[-1] if mine else 0] * (per_rank - len(mine))
-        scored = score_dataset(estimator, dataset.select(padded), batch_size=self.batch_size, show_progress=accelerator.is_main_process,
-                               **self.columns)["difficulty"]
+        scored = score_dataset(
+            estimator,
+            dataset.select(padded),
+            batch_size=self.batch_size,
+            show_progress=accelerator.is_main_process,
+            **self.columns,
+        )["difficulty"]
         local = list(zip(mine, scored[: len(mine)]))
         if ranks > 1:
             from accelerate.utils import gather_object

@@ -80,7 +80,9 @@ def mask_from(value, size: tuple[int, int]) -> np.ndarray:
         cv2.fillPoly(mask, [np.round(array).astype(np.int32)], 1)
         return mask.astype(bool)
     if array.shape != (height, width):
-        raise ValueError(f"a mask must be a polygon [[x, y], ...] or a {height}x{width} array, got shape {array.shape}")
+        raise ValueError(
+            f"a mask must be a polygon [[x, y], ...] or a {height}x{width} array, got shape {array.shape}"
+        )
     return array > 0
 
 
@@ -95,7 +97,15 @@ class DifficultyEstimator:
         adapter (`VLMAdapter`, *optional*): Chosen from the model type when not given.
     """
 
-    def __init__(self, model, processor, layer_fusion: str = "linear", last_k: int = 4, layer: int = -1, adapter: VLMAdapter | None = None):
+    def __init__(
+        self,
+        model,
+        processor,
+        layer_fusion: str = "linear",
+        last_k: int = 4,
+        layer: int = -1,
+        adapter: VLMAdapter | None = None,
+    ):
         self.model, self.processor = model, processor
         self.adapter = adapter or adapter_for(model)
         self.layer_fusion, self.last_k, self.layer = layer_fusion, last_k, layer
@@ -103,7 +113,9 @@ class DifficultyEstimator:
         layer_weights(self.adapter.text_config(model).num_hidden_layers, layer_fusion, last_k, layer)  # validate now
 
     def _inputs(self, messages_batch, images, targets, descriptions=None, device=None):
-        texts = [self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch]
+        texts = [
+            self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch
+        ]
         self.tokenizer.padding_side = "left"
         inputs = self.processor(text=texts, images=images, padding=True, return_tensors="pt")
         grids = self.adapter.image_grids(inputs, self.model)
@@ -113,19 +125,25 @@ class DifficultyEstimator:
         length = inputs["input_ids"].shape[1]
         queries, sources = [], []
         descriptions = descriptions or [None] * len(texts)
-        for i, (text, grid, target, description, messages) in enumerate(zip(texts, grids, targets, descriptions, messages_batch)):
+        for i, (text, grid, target, description, messages) in enumerate(
+            zip(texts, grids, targets, descriptions, messages_batch)
+        ):
             expanded = self.adapter.expand_image_placeholders(text, [grid], self.processor)
             encoded = self.tokenizer(expanded, add_special_tokens=False, return_offsets_mapping=True)
             pad = length - len(encoded["input_ids"])
             row = inputs["input_ids"][i, pad:].tolist()
             if row != encoded["input_ids"]:
-                raise ValueError("Re-tokenising the prompt did not reproduce the processor's input ids; the adapter's "
-                                 "placeholder expansion does not match this processor.")
+                raise ValueError(
+                    "Re-tokenising the prompt did not reproduce the processor's input ids; the adapter's "
+                    "placeholder expansion does not match this processor."
+                )
             after_image = expanded.rfind(self.processor.image_token) + len(self.processor.image_token)
             span, source = _span(expanded, after_image, target, description, _instruction_blocks(messages))
-            tokens = [pad + t for t, (a, b) in enumerate(encoded["offset_mapping"]) if a < span[1] and b > span[0] and b > a]
+            tokens = [
+                pad + t for t, (a, b) in enumerate(encoded["offset_mapping"]) if a < span[1] and b > span[0] and b > a
+            ]
             if not tokens:
-                raise ValueError(f"Row {i}: no token covers the target text {expanded[span[0]:span[1]]!r}.")
+                raise ValueError(f"Row {i}: no token covers the target text {expanded[span[0] : span[1]]!r}.")
             queries.append(tokens)
             sources.append(source)
         images_at = [(inputs["input_ids"][i] == image_id).nonzero().flatten().tolist() for i in range(len(texts))]
@@ -165,7 +183,11 @@ class DifficultyEstimator:
             cells = fused[i, : grid[0] * grid[1]].reshape(grid)
             low, high = cells.min(), cells.max()
             cells = (cells - low) / (high - low) if high > low else np.zeros_like(cells)
-            width, height = image.size if hasattr(image, "size") and not isinstance(image, np.ndarray) else (image.shape[1], image.shape[0])
+            width, height = (
+                image.size
+                if hasattr(image, "size") and not isinstance(image, np.ndarray)
+                else (image.shape[1], image.shape[0])
+            )
             values = np.clip(cv2.resize(cells, (width, height), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
             out.append(Heatmap(values=values, grid=grid, target_tokens=len(queries[i]), target_source=sources[i]))
         return out
@@ -181,8 +203,9 @@ def _phrase(wanted: str) -> re.Pattern:
     return re.compile(rf"(?<!\w){re.escape(wanted.strip())}(?!\w)", flags=re.IGNORECASE)
 
 
-def _span(text: str, start: int, target: str | None, description: str | None,
-          instruction: list[str]) -> tuple[tuple[int, int], str]:
+def _span(
+    text: str, start: int, target: str | None, description: str | None, instruction: list[str]
+) -> tuple[tuple[int, int], str]:
     """Char span, after ``start``, of the target phrase (whole words), else of the whole description, else of
     the instruction: its text blocks found in order, from the first one's start to the last one's end."""
     for wanted, source in ((target, "phrase"), (description, "description")):
@@ -236,7 +259,9 @@ def score_dataset(
     needed = [image_column, prompt_column, mask_column] + ([target_column] if target_column else [])
     missing = [c for c in needed if c not in dataset.column_names]
     if missing:
-        raise ValueError(f"The dataset has no column(s) {missing} needed for scoring; its columns are {dataset.column_names}.")
+        raise ValueError(
+            f"The dataset has no column(s) {missing} needed for scoring; its columns are {dataset.column_names}."
+        )
     done: dict[int, float] = {}
     progress_path = None
     if out_dir is not None:
@@ -249,7 +274,9 @@ def score_dataset(
     if overlays_dir is not None:
         Path(overlays_dir).mkdir(parents=True, exist_ok=True)
     todo = [i for i in range(len(dataset)) if i not in done]
-    bar = tqdm(total=len(dataset), initial=len(done), desc="Scoring difficulty (SA-DE)", unit="row", disable=not show_progress)
+    bar = tqdm(
+        total=len(dataset), initial=len(done), desc="Scoring difficulty (SA-DE)", unit="row", disable=not show_progress
+    )
     for start in range(0, len(todo), batch_size):
         rows = todo[start : start + batch_size]
         batch = dataset.select(rows)
@@ -265,10 +292,20 @@ def score_dataset(
                 raise ValueError(f"Row {row}, column {mask_column!r}: {error}") from None
             value = float(1.0 - soft_iou(heat.values, mask))
             done[row] = value
-            entries.append({"row": row, "difficulty": value, "target_tokens": heat.target_tokens, "target_source": heat.target_source})
+            entries.append(
+                {
+                    "row": row,
+                    "difficulty": value,
+                    "target_tokens": heat.target_tokens,
+                    "target_source": heat.target_source,
+                }
+            )
             if overlays_dir is not None:
                 picture = overlay(image, heat.values, mask)
-                cv2.imwrite(str(Path(overlays_dir) / f"row{row:06d}_d{value:.3f}.png"), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+                cv2.imwrite(
+                    str(Path(overlays_dir) / f"row{row:06d}_d{value:.3f}.png"),
+                    cv2.cvtColor(picture, cv2.COLOR_RGB2BGR),
+                )
         if progress_path is not None:
             with open(progress_path, "a", encoding="utf-8") as f:
                 for entry in entries:

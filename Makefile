@@ -1,0 +1,42 @@
+# Two commands from a fresh clone: `make demo` (the main job on its embedded default) and `make test`.
+# Both create .venv on first use (the CPU torch wheel unless a CUDA device is present), install the project
+# and reuse it afterwards (the stamp is remade only when pyproject.toml changes).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+# torch==2.13.0 is the CPU wheel this project's machines carry; elsewhere point TORCH_INDEX at a CPU index,
+# e.g. make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
+TORCH_CPU ?= torch==2.13.0
+TORCH_INDEX ?=
+
+.PHONY: demo test lint format
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	@if $(BIN)/python -c "import torch" 2>/dev/null; then \
+		echo "torch already installed in $(VENV)"; \
+	elif command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi -L >/dev/null 2>&1; then \
+		echo "CUDA device found: installing torch (a CUDA build)"; \
+		$(BIN)/python -m pip install --quiet torch; \
+	else \
+		echo "No CUDA device: installing the CPU wheel $(TORCH_CPU)"; \
+		$(BIN)/python -m pip install --quiet $(TORCH_CPU) $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX)); \
+	fi
+	$(BIN)/python -m pip install --quiet -e ".[test,lint]"
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	HF_HUB_OFFLINE=1 $(BIN)/accelerate launch --num_processes 1 recipes/grpo_citynav.py
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q tests
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
