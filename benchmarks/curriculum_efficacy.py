@@ -1,4 +1,5 @@
-"""Does the curriculum learn faster? uniform vs naive vs gaussian (SA-GCS) vs adaptive, measured.
+"""Does the curriculum learn faster? uniform vs naive vs gaussian (SA-GCS) vs adaptive vs the model-aware
+learnability and thompson arms, measured, in three settings.
 
 The same task (``route_task.py``), warm start, difficulty estimate, held-out set, seeds and step budget for every
 arm; only the sampler differs. Per seed: build the pool and a held-out set, warm-start the model by SFT on the
@@ -6,12 +7,20 @@ easiest 30%, estimate each pool prompt's difficulty with the warm-started model 
 samples), then run CurriculumGRPOTrainer once per arm from that same warm start, scoring the held-out set
 (greedy) every ``--eval-every`` steps. Reported per arm, mean +- sd over seeds: final held-out reward and
 success, the hard third's reward, the curve's mean (area), steps to reach ``--threshold``, and the mean fraction
-of prompt groups with zero reward spread (TRL's ``frac_reward_zero_std``: groups GRPO learns nothing from).
+of prompt groups with zero reward spread (TRL's ``frac_reward_zero_std``: groups GRPO learns nothing from), the
+completions generated to reach the threshold, and the steps each arm takes to reach uniform's final held-out
+reward of the same seed (the "same score in fewer steps" figure; paired by seed).
 
-    python benchmarks/curriculum_efficacy.py            # 4 arms x 5 seeds x 300 steps: ~15-20 min on 2 cores
+Settings (``--setting``): ``balanced`` (the route pool as generated, partial-credit reward), ``skewed`` (a pool
+shaped like real RL pools from the warm-started model's own pass-rate estimate: ~45% solved, ~45% unsolved,
+~10% frontier; ``route_task.skewed_pool``) and ``skewed-binary`` (the same with an exact-match reward, where an
+unsolved prompt's groups are all empty). The held-out set is the same in every setting; its reward is the
+setting's. The model-aware arms read the difficulty on the raw scale, so their prior is the pass-rate estimate.
+
+    python benchmarks/curriculum_efficacy.py --setting skewed --steps 200   # 6 arms x 5 seeds: ~15 min
     python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
 
-Writes ``<out>/curriculum_efficacy.md``, ``.json`` and ``.png`` (held-out reward vs step, mean and spread).
+Writes ``<out>/curriculum_efficacy[_<setting>].md``, ``.json`` and ``.png`` (held-out reward vs step).
 """
 
 from __future__ import annotations
@@ -40,19 +49,28 @@ ARMS = {
     "naive": {"curriculum": "naive"},
     "gaussian": {"curriculum": "gaussian", "curriculum_mu0": 0.0, "curriculum_sigma": 0.3},
     "adaptive": {"curriculum": "adaptive", "curriculum_mu0": 0.0, "curriculum_sigma": 0.3, "curriculum_eta": 0.05},
+    # the difficulty is a pass rate over 8 samples: a prior worth those 8 observations
+    "learnability": {
+        "curriculum": "learnability",
+        "curriculum_difficulty_scale": "raw",
+        "curriculum_prior_strength": 8.0,
+    },
+    "thompson": {"curriculum": "thompson", "curriculum_difficulty_scale": "raw", "curriculum_prior_strength": 8.0},
 }
+SETTINGS = ("balanced", "skewed", "skewed-binary")
 
 
 class HeldOut(TrainerCallback):
     """Scores the held-out set at the start and every ``every`` optimizer steps."""
 
-    def __init__(self, tokenizer, dataset, every: int):
-        self.tokenizer, self.dataset, self.every = tokenizer, dataset, every
+    def __init__(self, tokenizer, dataset, every: int, binary: bool):
+        self.tokenizer, self.dataset, self.every, self.binary = tokenizer, dataset, every, binary
         self.thirds = task.difficulty_thirds(dataset)
         self.curve: list[dict] = []
 
     def _score(self, model, step):
-        self.curve.append({"step": step, **task.held_out_scores(model, self.tokenizer, self.dataset, self.thirds)})
+        scores = task.held_out_scores(model, self.tokenizer, self.dataset, self.thirds, self.binary)
+        self.curve.append({"step": step, **scores})
 
     def on_train_begin(self, args, state, control, model=None, **kwargs):
         self._score(model, 0)
@@ -82,11 +100,12 @@ def run_arm(arm: str, seed: int, warm, tokenizer, pool, held_out, args, workdir)
         disable_tqdm=True,
         **ARMS[arm],
     )
-    held = HeldOut(tokenizer, held_out, args.eval_every)
+    binary = args.setting.endswith("binary")
+    held = HeldOut(tokenizer, held_out, args.eval_every, binary)
     trainer = CurriculumGRPOTrainer(
         model=task.clone(warm),
         args=config,
-        reward_funcs=task.make_reward(tokenizer),
+        reward_funcs=task.make_reward(tokenizer, binary),
         train_dataset=pool,
         processing_class=tokenizer,
         callbacks=[held],
@@ -110,11 +129,23 @@ def run_arm(arm: str, seed: int, warm, tokenizer, pool, held_out, args, workdir)
         "final_hard_reward": held.curve[-1]["hard_reward"],
         "area": task.auc(steps, rewards),
         "steps_to_threshold": reached,
+        "completions_to_threshold": None if reached is None else reached * args.prompts_per_step * args.generations,
         "frac_reward_zero_std": float(np.mean(zero)) if zero else float("nan"),
         "train_reward": float(np.mean([h["reward"] for h in history if "reward" in h])),
         "mu_first_last": [mus[0], mus[-1]] if mus else None,
         "seconds": time.perf_counter() - start,
     }
+
+
+def mean_se(values) -> str:
+    values = [v for v in values if v is not None]
+    if len(values) < 2:
+        return "n/a"
+    return f"{statistics.mean(values):+.3f} ± {statistics.stdev(values) / len(values) ** 0.5:.3f}"
+
+
+def steps_to_reach(curve: list[dict], level: float) -> int | None:
+    return next((c["step"] for c in curve if c["reward"] >= level), None)
 
 
 def mean_sd(values) -> str:
@@ -127,33 +158,58 @@ def mean_sd(values) -> str:
 
 def summarise(results: list[dict], args) -> tuple[str, dict]:
     by_arm = {arm: [r for r in results if r["arm"] == arm] for arm in ARMS}
+    # the same seed shares pool, warm start and held-out set across arms: paired differences cancel that noise
+    baseline = {r["seed"]: r for r in by_arm.get("uniform", [])}
     rows, summary = [], {}
     for arm, runs in by_arm.items():
         reached = [r["steps_to_threshold"] for r in runs]
         hit = [s for s in reached if s is not None]
+        paired = [r["area"] - baseline[r["seed"]]["area"] for r in runs if r["seed"] in baseline]
+        zero_cut = [
+            baseline[r["seed"]]["frac_reward_zero_std"] - r["frac_reward_zero_std"]
+            for r in runs
+            if r["seed"] in baseline
+        ]
+        # steps to the score uniform ends at (same seed); uniform itself: the step it first got there
+        to_uniform = [
+            steps_to_reach(r["curve"], baseline[r["seed"]]["final_reward"]) for r in runs if r["seed"] in baseline
+        ]
         summary[arm] = {
             "final_reward": [r["final_reward"] for r in runs],
             "final_success": [r["final_success"] for r in runs],
             "final_hard_reward": [r["final_hard_reward"] for r in runs],
             "area": [r["area"] for r in runs],
+            "area_minus_uniform": paired,
             "steps_to_threshold": reached,
+            "completions_to_threshold": [r["completions_to_threshold"] for r in runs],
+            "steps_to_uniform_final": to_uniform,
             "frac_reward_zero_std": [r["frac_reward_zero_std"] for r in runs],
+            "zero_std_cut_vs_uniform": zero_cut,
         }
         steps_cell = f"{statistics.mean(hit):.0f} ({len(hit)}/{len(runs)} seeds)" if hit else f"never (0/{len(runs)})"
-        # the same seed shares pool, warm start and held-out set across arms: paired differences cancel that noise
-        baseline = {r["seed"]: r for r in by_arm.get("uniform", [])}
-        paired = [r["area"] - baseline[r["seed"]]["area"] for r in runs if r["seed"] in baseline]
-        summary[arm]["area_minus_uniform"] = paired
-        rows.append(
-            f"| {arm} | {mean_sd(summary[arm]['final_reward'])} | {mean_sd(summary[arm]['final_success'])} | "
-            f"{mean_sd(summary[arm]['final_hard_reward'])} | {mean_sd(summary[arm]['area'])} | "
-            f"{mean_sd(paired) if arm != 'uniform' else '-'} | {steps_cell} | "
-            f"{mean_sd(summary[arm]['frac_reward_zero_std'])} |"
+        completions = [c for c in summary[arm]["completions_to_threshold"] if c is not None]
+        reached_uniform = [s for s in to_uniform if s is not None]
+        uniform_cell = (
+            f"{statistics.mean(reached_uniform):.0f} ({len(reached_uniform)}/{len(to_uniform)})"
+            if reached_uniform
+            else f"never (0/{len(to_uniform)})"
         )
+        completions_cell = f"{statistics.mean(completions):,.0f}" if completions else "-"
+        cells = [
+            mean_sd(summary[arm]["final_reward"]),
+            mean_sd(summary[arm]["final_hard_reward"]),
+            mean_sd(summary[arm]["area"]),
+            mean_se(paired) if arm != "uniform" else "-",
+            steps_cell,
+            completions_cell,
+            uniform_cell,
+            mean_sd(summary[arm]["frac_reward_zero_std"]),
+        ]
+        rows.append(f"| {arm} | " + " | ".join(cells) + " |")
     header = (
-        f"| arm | final held-out reward | final success | hard-third reward | curve mean (area) | "
-        f"area - uniform (paired) | steps to reward >= {args.threshold} | frac_reward_zero_std |\n"
-        "|---|---|---|---|---|---|---|---|"
+        f"| arm | final held-out reward | hard-third reward | curve mean (area) | area - uniform (paired, ± s.e.) | "
+        f"steps to reward >= {args.threshold} | completions to it | steps to uniform's final reward | "
+        "frac_reward_zero_std |\n|---|---|---|---|---|---|---|---|---|"
     )
     return header + "\n" + "\n".join(rows), summary
 
@@ -191,7 +247,13 @@ def main():
     parser.add_argument("--prompts-per-step", type=int, default=8)
     parser.add_argument("--generations", type=int, default=8)
     parser.add_argument("--lr", type=float, default=1e-4)
-    parser.add_argument("--threshold", type=float, default=0.6)
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=None,
+        help="held-out reward to reach (default: 0.6 with partial credit, 0.4 exact-match)",
+    )
+    parser.add_argument("--setting", default="balanced", choices=SETTINGS, help="pool shape and reward (see above)")
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
     parser.add_argument("--sigma", type=float, default=0.3, help="sigma of the gaussian and adaptive arms")
     parser.add_argument("--online-weight", type=float, default=0.0, help="adaptive arm: blend of the reward EMA")
@@ -199,6 +261,9 @@ def main():
     args = parser.parse_args()
     if args.quick:
         args.seeds, args.steps, args.eval_every, args.pool, args.held_out, args.sft_steps = 1, 30, 10, 400, 100, 120
+    binary = args.setting.endswith("binary")
+    if args.threshold is None:
+        args.threshold = 0.4 if binary else 0.6
     for arm in list(ARMS):
         if arm not in args.arms:
             del ARMS[arm]
@@ -212,11 +277,19 @@ def main():
     results, started = [], time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         for seed in range(args.seeds):
-            pool = task.route_dataset(args.pool, seed=1000 + seed)
+            skewed = args.setting.startswith("skewed")
+            candidates = task.route_dataset(int(args.pool * (2.5 if skewed else 1)), seed=1000 + seed)
             held_out = task.route_dataset(args.held_out, seed=5000 + seed)
-            warm, loss = task.warm_start(task.route_model(tokenizer, seed), tokenizer, pool, args.sft_steps, seed)
-            pool = pool.add_column("difficulty", task.pass_rate_difficulty(warm, tokenizer, pool, seed=seed))
-            start = task.held_out_scores(warm, tokenizer, held_out, task.difficulty_thirds(held_out))
+            warm, loss = task.warm_start(
+                task.route_model(tokenizer, seed), tokenizer, candidates, args.sft_steps, seed
+            )
+            difficulty = task.pass_rate_difficulty(warm, tokenizer, candidates, seed=seed, binary=binary)
+            if skewed:
+                pool, composition = task.skewed_pool(candidates, difficulty, args.pool, seed)
+                print(f"seed {seed}: skewed pool {composition}")
+            else:
+                pool = candidates.add_column("difficulty", difficulty)
+            start = task.held_out_scores(warm, tokenizer, held_out, task.difficulty_thirds(held_out), binary)
             print(
                 f"seed {seed}: warm start loss {loss:.3f}, held-out reward {start['reward']:.3f} "
                 f"(easy {start['easy_reward']:.2f}, hard {start['hard_reward']:.2f}); "
@@ -233,20 +306,19 @@ def main():
     table, summary = summarise(results, args)
     minutes = (time.perf_counter() - started) / 60
     setting = (
-        f"{args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x {args.generations} "
-        f"generations per step, lr {args.lr}, sigma {args.sigma}, adaptive online weight {args.online_weight}, "
-        f"pool {args.pool}, held-out {args.held_out}; {minutes:.1f} min"
+        f"setting {args.setting}: {args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x "
+        f"{args.generations} generations per step, lr {args.lr}, sigma {args.sigma}, "
+        f"adaptive online weight {args.online_weight}, pool {args.pool}, held-out {args.held_out}; {minutes:.1f} min"
     )
     text = "\n".join(
         [f"# Curriculum efficacy{' (quick smoke run: no claim)' if args.quick else ''}", "", setting, "", table, ""]
     )
-    (out / "curriculum_efficacy.md").write_text(text)
-    (out / "curriculum_efficacy.json").write_text(
-        json.dumps({"setting": setting, "summary": summary, "runs": results}, indent=1)
-    )
-    plot(results, out / "curriculum_efficacy.png")
+    stem = "curriculum_efficacy" + ("" if args.setting == "balanced" else f"_{args.setting.replace('-', '_')}")
+    (out / f"{stem}.md").write_text(text)
+    (out / f"{stem}.json").write_text(json.dumps({"setting": setting, "summary": summary, "runs": results}, indent=1))
+    plot(results, out / f"{stem}.png")
     print(text)
-    print(f"Wrote {out / 'curriculum_efficacy.md'}, .json and .png")
+    print(f"Wrote {out / stem}.md, .json and .png")
 
 
 if __name__ == "__main__":

@@ -102,8 +102,9 @@ def _answer(ids: list[int], tokenizer) -> tuple[int, int] | None:
     return int(words[0]), int(words[1])
 
 
-def make_reward(tokenizer):
-    """The task's reward as a TRL reward function (reads ``completion_ids`` and the ``answer`` column)."""
+def make_reward(tokenizer, binary: bool = False):
+    """The task's reward as a TRL reward function (reads ``completion_ids`` and the ``answer`` column): partial
+    credit ``1 - Manhattan / 4`` by default, exact match only (1 or 0) with ``binary``."""
 
     def route_reward(completions, completion_ids, answer, **kwargs) -> list[float]:
         rewards = []
@@ -113,9 +114,11 @@ def make_reward(tokenizer):
                 rewards.append(0.0)
                 continue
             ex, ey = (int(v) for v in expected.split())
-            rewards.append(max(0.0, 1.0 - (abs(got[0] - ex) + abs(got[1] - ey)) / 4.0))
+            distance = abs(got[0] - ex) + abs(got[1] - ey)
+            rewards.append(float(distance == 0) if binary else max(0.0, 1.0 - distance / 4.0))
         return rewards
 
+    route_reward.__name__ = "route_exact_reward" if binary else "route_reward"
     return route_reward
 
 
@@ -181,9 +184,11 @@ def completions(
     return out
 
 
-def pass_rate_difficulty(model, tokenizer, dataset: Dataset, samples: int = 8, seed: int = 0) -> list[float]:
+def pass_rate_difficulty(
+    model, tokenizer, dataset: Dataset, samples: int = 8, seed: int = 0, binary: bool = False
+) -> list[float]:
     """The estimator: ``1 - mean reward`` of ``samples`` sampled completions of each prompt, by this model."""
-    reward = make_reward(tokenizer)
+    reward = make_reward(tokenizer, binary)
     groups = completions(model, tokenizer, list(dataset["prompt"]), samples=samples, seed=seed)
     return [
         1.0 - float(np.mean(reward(None, group, [answer] * len(group))))
@@ -191,9 +196,32 @@ def pass_rate_difficulty(model, tokenizer, dataset: Dataset, samples: int = 8, s
     ]
 
 
-def held_out_scores(model, tokenizer, dataset: Dataset, thirds: list[np.ndarray]) -> dict:
-    """Greedy reward, exact success and the hard third's reward on a fixed held-out set."""
-    reward = make_reward(tokenizer)
+def skewed_pool(candidates: Dataset, difficulty: list[float], size: int, seed: int) -> tuple[Dataset, dict]:
+    """A pool shaped like real RL pools: ~45% prompts the model already solves (difficulty <= 0.05), ~45% it does
+    not (>= 0.95) and ~10% on the frontier between, drawn from ``candidates`` by their estimated difficulty.
+    Returns the pool (with its ``difficulty`` column) and its actual composition."""
+    d = np.asarray(difficulty)
+    kinds = {
+        "solved": np.flatnonzero(d <= 0.05),
+        "unsolved": np.flatnonzero(d >= 0.95),
+        "frontier": np.flatnonzero((d > 0.05) & (d < 0.95)),
+    }
+    wanted = {"solved": 0.45, "unsolved": 0.45, "frontier": 0.10}
+    rng = np.random.default_rng(seed)
+    picked, composition = [], {}
+    for kind, share in wanted.items():
+        rows = rng.permutation(kinds[kind])[: int(round(share * size))]
+        picked.append(rows)
+        composition[kind] = int(rows.size)
+    order = rng.permutation(np.concatenate(picked))
+    pool = candidates.select(order.tolist()).add_column("difficulty", d[order].tolist())
+    return pool, composition
+
+
+def held_out_scores(model, tokenizer, dataset: Dataset, thirds: list[np.ndarray], binary: bool = False) -> dict:
+    """Greedy reward (the setting's: partial credit or exact match), exact success and the hard third's reward
+    on a fixed held-out set."""
+    reward = make_reward(tokenizer, binary)
     ids = [group[0] for group in completions(model, tokenizer, list(dataset["prompt"]))]
     values = np.array(reward(None, ids, list(dataset["answer"])))
     return {

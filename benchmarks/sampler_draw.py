@@ -6,6 +6,11 @@ epoch's chunks plus the slicing; ours draw each chunk on its own. Prints millise
 this process (the machine is noisy: compare ratios, not absolute times across runs).
 
     python benchmarks/sampler_draw.py [--chunks 200]
+
+The model-aware samplers (learnability, thompson) are timed per chunk as training runs them: the draw plus the
+posterior update of the chunk before (observe one chunk's outcomes, fold what no draw needs apart), after
+``--history`` chunks of observations (the observed rows are what their cost grows with; the rest of the dataset
+shares the prior), on a pass-rate difficulty column (1 - k/8).
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import numpy as np
 from trl.trainer.utils import RepeatSampler
 
 from trl_curriculum import ChunkLayout, GaussianCurriculumSampler, NaiveCurriculumSampler, UniformSampler
+from trl_curriculum.online import PassRatePosterior
+from trl_curriculum.samplers import LearnabilitySampler, ThompsonSampler
 
 UNIQUE, GENERATIONS = 8, 4
 
@@ -29,9 +36,36 @@ def per_chunk_ms(iterator, chunks: int) -> float:
     return (time.perf_counter() - start) / chunks * 1e3
 
 
+def model_aware_ms(cls, layout, difficulty, total, history: int, chunks: int, delay: int = 2) -> tuple[float, int]:
+    """``(ms per chunk: draw + the update of an observation, observed rows)`` after ``history`` chunks."""
+    rng = np.random.default_rng(1)
+    sampler = cls(
+        layout,
+        difficulty,
+        posterior=PassRatePosterior(layout.num_rows, prior_strength=8.0),
+        difficulty_scale="raw",
+        total_steps=total,
+        update_delay_steps=delay,
+    )
+
+    def one(chunk):
+        draw = sampler.chunk_draw(0, chunk)
+        successes = rng.binomial(GENERATIONS, 0.5, size=draw.indices.size).astype(float)
+        sampler.posterior.observe(chunk, chunk, draw.indices, successes, np.full(draw.indices.size, GENERATIONS))
+        sampler.posterior.fold(chunk - delay)
+
+    for chunk in range(history):
+        one(chunk)
+    start = time.perf_counter()
+    for chunk in range(history, history + chunks):
+        one(chunk)
+    return (time.perf_counter() - start) / chunks * 1e3, int(sampler.posterior.rows.size)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--chunks", type=int, default=200, help="chunks timed per sampler")
+    parser.add_argument("--history", type=int, default=2000, help="chunks observed before the model-aware timing")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     print(f"{'rows':>9} {'sampler':>10} {'ms/chunk':>9} {'x RepeatSampler':>16} {'setup ms':>9}")
@@ -71,6 +105,11 @@ def main():
         next(stream)
         narrow = per_chunk_ms(stream, chunks)
         print(f"{rows:>9} {'gauss s=.01':>10} {narrow:>9.4f} {narrow / base_ms:>16.2f}")
+        pass_rate = 1.0 - rng.integers(0, 9, size=rows) / 8.0
+        for name, cls in (("learnabil.", LearnabilitySampler), ("thompson", ThompsonSampler)):
+            history = min(args.history, total - chunks - 1)
+            ms, observed = model_aware_ms(cls, layout, pass_rate, total, history, chunks)
+            print(f"{rows:>9} {name:>10} {ms:>9.4f} {ms / base_ms:>16.2f}   (+ update; {observed} rows observed)")
 
 
 if __name__ == "__main__":

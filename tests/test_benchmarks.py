@@ -20,9 +20,9 @@ def test_curriculum_efficacy_quick(tmp_path):
     )
     assert result.returncode == 0, result.stderr[-3000:]
     table = (tmp_path / "curriculum_efficacy.md").read_text()
-    for arm in ("uniform", "naive", "gaussian", "adaptive"):
+    for arm in ("uniform", "naive", "gaussian", "adaptive", "learnability", "thompson"):
         assert f"| {arm} | " in table
     report = json.loads((tmp_path / "curriculum_efficacy.json").read_text())
-    assert len(report["runs"]) == 4 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 10, 20, 30
+    assert len(report["runs"]) == 6 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 10, 20, 30
     assert all(0.0 <= run["frac_reward_zero_std"] <= 1.0 for run in report["runs"])
     assert (tmp_path / "curriculum_efficacy.png").stat().st_size > 10000

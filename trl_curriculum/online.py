@@ -191,17 +191,27 @@ class PassRatePosterior:
         return True
 
     def _apply(self, evidence, indices, successes, trials):
+        """One chunk's outcomes on top of ``evidence``: O(observed rows) copies, no sort (a chunk's prompts are
+        distinct, since draws are without replacement, and few)."""
         rows, wins, losses = evidence
         keep = trials > 0
-        indices, successes, failures = indices[keep], successes[keep], (trials - successes)[keep]
-        merged = np.union1d(rows, indices)
-        new_wins, new_losses = np.zeros(merged.size), np.zeros(merged.size)
-        at = np.searchsorted(merged, rows)
-        new_wins[at], new_losses[at] = wins, losses
-        at = np.searchsorted(merged, indices)  # a chunk's prompts are distinct: draws are without replacement
-        new_wins[at] = self.decay * new_wins[at] + successes
-        new_losses[at] = self.decay * new_losses[at] + failures
-        return merged, new_wins, new_losses
+        order = np.argsort(indices[keep], kind="stable")
+        indices, successes = indices[keep][order], successes[keep][order]
+        failures = trials[keep][order] - successes
+        at = np.searchsorted(rows, indices)
+        present = np.zeros(indices.size, dtype=bool)
+        inside = at < rows.size
+        present[inside] = rows[at[inside]] == indices[inside]
+        wins, losses = wins.copy(), losses.copy()
+        hit = at[present]
+        wins[hit] = self.decay * wins[hit] + successes[present]
+        losses[hit] = self.decay * losses[hit] + failures[present]
+        fresh = ~present
+        return (
+            np.insert(rows, at[fresh], indices[fresh]),
+            np.insert(wins, at[fresh], successes[fresh]),
+            np.insert(losses, at[fresh], failures[fresh]),
+        )
 
     def evidence_through(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(rows, successes, failures)`` after every observation made at steps <= ``step`` (sparse, sorted)."""

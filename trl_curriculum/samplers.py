@@ -519,6 +519,10 @@ class PassRateSampler(CurriculumSampler):
 
     def __init__(self, layout, difficulty=None, *, posterior: PassRatePosterior, **kwargs):
         self.posterior = posterior
+        # One entry each, apart from the difficulty indexes: a new posterior every step must not evict the
+        # prior's structures (O(rows) to rebuild).
+        self._posterior_cache: tuple | None = None  # (through key, prior, (rows, alpha, beta))
+        self._curves_cache: tuple | None = None  # (prior, Thompson's distance CDFs)
         super().__init__(layout, difficulty, **kwargs)
 
     def prior_index(self, step: int) -> PriorIndex:
@@ -548,13 +552,12 @@ class PassRateSampler(CurriculumSampler):
         """``(prior, observed rows, their alpha, their beta)`` in force at ``step`` (sparse, sorted rows)."""
         prior = self.prior_index(step)
         through = step - self.update_delay_steps
-        key = ("posterior", self.posterior.through_key(through), id(prior))
-        cached = self._indexes.get(key)
-        if cached is None:
+        key = self.posterior.through_key(through)
+        cache = self._posterior_cache
+        if cache is None or cache[0] != key or cache[1] is not prior:
             rows, wins, losses = self.posterior.evidence_through(through)
-            cached = (rows, prior.alpha0[rows] + wins, prior.beta0[rows] + losses)
-            self._remember(key, cached)
-        return (prior, *cached)
+            cache = self._posterior_cache = (key, prior, (rows, prior.alpha0[rows] + wins, prior.beta0[rows] + losses))
+        return (prior, *cache[2])
 
     def full_alpha_beta(self, step: int) -> tuple[np.ndarray, np.ndarray]:
         """Every row's posterior parameters (O(rows): for small datasets and tests)."""
@@ -585,6 +588,7 @@ class PassRateSampler(CurriculumSampler):
     def load_state_dict(self, meta, arrays):
         super().load_state_dict(meta, arrays)
         self.posterior.load_state_dict(meta["posterior"], arrays)
+        self._posterior_cache = self._curves_cache = None
 
 
 class LearnabilitySampler(PassRateSampler):
@@ -698,12 +702,9 @@ class ThompsonSampler(PassRateSampler):
         return row_ids[top], None
 
     def _distance_curves(self, step, prior: PriorIndex):
-        key = ("thompson-curves", id(prior), self.target)
-        cached = self._indexes.get(key)
-        if cached is None:
-            cached = [_distance_cdf(a, b, self.target) for a, b in prior.group_prior]
-            self._remember(key, cached)
-        return cached
+        if self._curves_cache is None or self._curves_cache[0] is not prior:
+            self._curves_cache = (prior, [_distance_cdf(a, b, self.target) for a, b in prior.group_prior])
+        return self._curves_cache[1]
 
     def state_dict(self):
         meta, arrays = super().state_dict()
