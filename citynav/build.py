@@ -86,11 +86,11 @@ def target_polygon_m(episode: Episode) -> list[tuple[float, float]]:
     return [(x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5)]
 
 
-def grpo_row(episode: Episode, rendered: RenderedMap) -> dict:
+def grpo_row(episode: Episode, rendered: RenderedMap, prompt: str = "appendix") -> dict:
     frame = rendered.frame
     start_px = [float(v) for v in frame.to_pixel(episode.start.x_m, episode.start.y_m)]
     return {
-        "prompt": navigation_prompt(episode.description, start_px),
+        "prompt": navigation_prompt(episode.description, start_px, prompt),
         "image": {"bytes": rendered.png_bytes(), "path": None},
         "metres_per_pixel": frame.metres_per_pixel,
         "target_px": [float(v) for v in frame.to_pixel(episode.target_m[0], episode.target_m[1])],
@@ -127,7 +127,9 @@ def reasoning_trace(episode: Episode, row: dict) -> str:
     return f"<think>{' '.join(lines)}</think>\n<answer>{answer}</answer>"
 
 
-def _rows(data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixel, max_pixels, total: int):
+def _rows(
+    data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixel, max_pixels, total: int, prompt: str
+):
     for episode in tqdm(episodes, total=total, desc=f"Building {task} rows", unit="episode"):
         try:
             rendered = render_episode(data, episode, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels)
@@ -136,7 +138,7 @@ def _rows(data: CityNav, episodes: Iterable[Episode], task: str, metres_per_pixe
                 f"episode {episode.key} ({episode.split}): could not render its map image: "
                 f"{type(error).__name__}: {error}"
             ) from error
-        row = grpo_row(episode, rendered)
+        row = grpo_row(episode, rendered, prompt)
         if "synth_difficulty" in episode.extra:
             row["synth_difficulty"] = float(episode.extra["synth_difficulty"]["score"])
         if task == "grpo":
@@ -159,15 +161,18 @@ def build_dataset(
     limit: int | None = None,
     strict: bool = True,
     cache_dir: str | None = None,
+    prompt: str = "appendix",
 ) -> Dataset:
     """Build the GRPO or SFT dataset of one split (optionally one tier, the first ``limit`` episodes).
 
     Images are rendered at the finest scale allowed by ``metres_per_pixel`` and ``max_pixels`` (default: about a
     megapixel, ~1,300 Qwen2.5-VL visual tokens). Shows a progress bar. ``cache_dir`` is where the Arrow file
-    is written while building (default: the datasets cache).
+    is written while building (default: the datasets cache). ``prompt`` is the wording (``citynav.prompt.PROMPTS``:
+    the paper's ``appendix``, or the ``released`` training data's).
     """
     if task not in TASKS:
         raise ValueError(f"Unknown task {task!r}; expected one of {TASKS}.")
+    navigation_prompt("", (0.0, 0.0), prompt)  # an unknown wording is refused before any row is built
     episodes = data.episodes(split, tier=tier, strict=strict).episodes
     if limit is not None:
         if limit < 1:
@@ -183,7 +188,7 @@ def build_dataset(
     features = _grpo_features(with_difficulty) if task == "grpo" else _sft_features()
 
     def rows():
-        for row in _rows(data, episodes, task, metres_per_pixel, max_pixels, len(episodes)):
+        for row in _rows(data, episodes, task, metres_per_pixel, max_pixels, len(episodes), prompt):
             if task == "grpo" and not with_difficulty:
                 row.pop("synth_difficulty", None)
             yield row

@@ -8,6 +8,8 @@ from pathlib import Path
 from trl_curriculum.cli_args import CommandParser, add_command, positive_float, positive_int
 
 from .data import SPLITS, TIERS
+from .evaluate import PROTOCOLS
+from .prompt import PROMPTS
 
 
 def _synth(args) -> None:
@@ -31,6 +33,7 @@ def _build(args) -> None:
         max_pixels=args.max_pixels,
         limit=args.limit,
         strict=not args.skip_malformed,
+        prompt=args.prompt,
     )
     dataset.save_to_disk(args.out)
     print(f"Saved {len(dataset)} {args.task} rows of {args.split} to {args.out}")
@@ -59,6 +62,8 @@ def _eval(args) -> None:
     data = CityNav(args.citynav_root)
     if not args.overwrite:  # before a model is loaded: a collision costs nothing
         refuse_existing_results(args.out, [args.split])
+    if args.max_new_tokens is None:
+        args.max_new_tokens = PROTOCOLS[args.protocol].max_new_tokens
     if args.policy is not None:
         policy = BASELINES[args.policy]()
     elif args.backend == "vllm":
@@ -84,11 +89,17 @@ def _eval(args) -> None:
         limit=args.limit,
         out_dir=args.out,
         overwrite=args.overwrite,
+        protocol=args.protocol,
+        prompt=args.prompt,
     )
     print(evaluation.table())
-    failures = evaluation.summary["failures"]
-    if failures:
-        print(f"failed episodes by reason: {failures}")
+    summary = evaluation.summary
+    print(
+        f"protocol {summary['protocol']}: {summary['dropped']} episode(s) dropped, {summary['filtered']} filtered, "
+        f"{summary['unparsed_queries']} unparsed queries"
+    )
+    if summary["failures"]:
+        print(f"failed episodes by reason: {summary['failures']}")
     print(f"Wrote per-episode results and the summary to {args.out}")
 
 
@@ -104,6 +115,15 @@ def _add_scale(parser) -> None:
         type=positive_int,
         default=1024 * 1024,
         help="pixel budget of the map image (default: %(default)s, ~1,300 Qwen2.5-VL visual tokens)",
+    )
+
+
+def _add_prompt(parser) -> None:
+    parser.add_argument(
+        "--prompt",
+        default="appendix",
+        choices=sorted(PROMPTS),
+        help="prompt wording: the paper's appendix (default) or the released training data's",
     )
 
 
@@ -146,6 +166,7 @@ def parser() -> CommandParser:
         help="skip and count malformed episodes instead of failing on the first",
     )
     _add_scale(build)
+    _add_prompt(build)
 
     render = add_command(commands, "render", _render, help="render the map image of one episode to a PNG")
     _add_root(render)
@@ -180,12 +201,20 @@ def parser() -> CommandParser:
     evaluation.add_argument(
         "--max_new_tokens",
         type=positive_int,
-        default=512,
-        help="completion budget of each query (default: %(default)s, training's budget)",
+        default=None,
+        help="completion budget of each query (default: the protocol's: strict 512, training's; flightgpt 2000)",
     )
     evaluation.add_argument("--batch_size", type=positive_int, default=8, help="queries per generate() call")
     evaluation.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
     _add_scale(evaluation)
+    _add_prompt(evaluation)
+    evaluation.add_argument(
+        "--protocol",
+        default="strict",
+        choices=sorted(PROTOCOLS),
+        help="how episodes count: strict (ours: a parse failure fails the episode, nothing "
+        "dropped) or flightgpt (FlightGPT's released evaluation); the summary names it",
+    )
     return root
 
 

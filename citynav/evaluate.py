@@ -2,8 +2,11 @@
 
 The paper's loop: render the map at the UAV's current pose -> ask the policy -> parse its completion -> plan
 with the look-ahead planner -> act; ``queries`` times per episode (FlightGPT: 2 queries of up to 75 actions),
-then STOP. A failed parse or a policy error fails the episode, with its reason, and it is counted, never
-dropped (FlightGPT drops exceptions silently).
+then STOP. Under the default ``strict`` protocol a failed parse or a policy error fails the episode, with its
+reason, and it is counted, never dropped; ``protocol="flightgpt"`` reproduces FlightGPT's released evaluation
+instead (a parse failure is a stay-put query, errored episodes are dropped, altitude ground + 50 m, episodes over
+500 teacher actions filtered, 2,000 new tokens), and the summary says which protocol produced it and how many
+episodes it dropped and filtered.
 
 A *policy* is any callable ``policy(queries: list[Query]) -> list[str]`` returning one completion per query in
 the paper's output format. Provided: ``HFPolicy`` (a transformers model + processor, batched greedy
@@ -18,7 +21,7 @@ import importlib.util
 import json
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +29,7 @@ from tqdm.auto import tqdm
 
 from .data import CityNav, Episode
 from .env import Action, UAVEnv
-from .geometry import MapFrame, polygon_box, polygon_centroid
+from .geometry import MapFrame, Pose, polygon_box, polygon_centroid
 from .metrics import EpisodeMetrics, as_dict, episode_metrics, metrics_table, summarise
 from .parsing import parse_completion
 from .planner import fly_to
@@ -200,6 +203,43 @@ class VLLMPolicy:
 BASELINES = {"oracle": OraclePolicy, "landmark": LandmarkPolicy, "random": RandomActionPolicy}
 
 
+@dataclass(frozen=True)
+class Protocol:
+    """How an evaluation counts, named so a summary always says which rules produced it.
+
+    Args:
+        name (`str`): ``strict`` (ours, the default) or ``flightgpt`` (FlightGPT's released evaluation).
+        parse_failure_stays (`bool`): A completion without a readable location is a query that leaves the UAV
+            where it is and the episode goes on (FlightGPT reads it as ``[0, 0]``), instead of failing the episode.
+        drop_errored (`bool`): An episode whose policy raised is dropped from the metrics (FlightGPT's evaluation
+            drops exceptions) instead of counted as a failure; either way it is counted in the summary.
+        altitude_above_ground_m (`float` or `None`): Start every episode at the map's ground level plus this
+            (FlightGPT and CityNav's MGP: 50 m) instead of the recorded start altitude.
+        max_teacher_actions (`int` or `None`): Leave out episodes whose recorded trajectory is longer than this
+            many actions (counted as filtered).
+        max_new_tokens (`int`): The completion budget the protocol gives a model (FlightGPT generates up to 2,000).
+    """
+
+    name: str
+    parse_failure_stays: bool
+    drop_errored: bool
+    altitude_above_ground_m: float | None
+    max_teacher_actions: int | None
+    max_new_tokens: int
+
+
+PROTOCOLS = {
+    "strict": Protocol("strict", False, False, None, None, 512),
+    "flightgpt": Protocol("flightgpt", True, True, 50.0, 500, 2000),
+}
+
+
+def protocol_named(name: str) -> Protocol:
+    if name not in PROTOCOLS:
+        raise ValueError(f"Unknown evaluation protocol {name!r}; expected one of {sorted(PROTOCOLS)}.")
+    return PROTOCOLS[name]
+
+
 @dataclass
 class EpisodeResult:
     episode: Episode
@@ -208,6 +248,8 @@ class EpisodeResult:
     predictions_px: list = field(default_factory=list)
     completions: list[str] = field(default_factory=list)
     actions: int = 0
+    unparsed_queries: int = 0
+    dropped: bool = False
 
     def record(self) -> dict:
         return {
@@ -217,6 +259,8 @@ class EpisodeResult:
             **as_dict(self.metrics),
             "actions": self.actions,
             "failure": self.failure,
+            "unparsed_queries": self.unparsed_queries,
+            "dropped": self.dropped,
             "predictions_px": self.predictions_px,
             "completions": self.completions,
         }
@@ -229,12 +273,25 @@ class Evaluation:
     split: str
     policy: str
     results: list[EpisodeResult]
+    protocol: str = "strict"
+    filtered: int = 0
 
     @property
     def summary(self) -> dict:
-        summary = summarise([r.metrics for r in self.results], [r.episode.tier for r in self.results])
+        """Metrics over the counted episodes, and what the protocol left out (dropped, filtered) and why."""
+        counted = [r for r in self.results if not r.dropped]
+        summary = summarise([r.metrics for r in counted], [r.episode.tier for r in counted])
         failures = Counter(r.failure.split(":", 1)[0] for r in self.results if r.failure)
-        return {"split": self.split, "policy": self.policy, **summary, "failures": dict(failures)}
+        return {
+            "split": self.split,
+            "policy": self.policy,
+            "protocol": self.protocol,
+            **summary,
+            "failures": dict(failures),
+            "dropped": sum(r.dropped for r in self.results),
+            "filtered": self.filtered,
+            "unparsed_queries": sum(r.unparsed_queries for r in self.results),
+        }
 
     def table(self) -> str:
         return metrics_table({self.policy: {self.split: self.summary["overall"]}})
@@ -289,8 +346,19 @@ class ResultWriter:
 
     def finish(self, evaluation: Evaluation) -> Path:
         self.paths[1].write_text(json.dumps(evaluation.summary, indent=2))
-        self.paths[2].write_text(evaluation.table() + "\n")
+        s = evaluation.summary
+        self.paths[2].write_text(
+            f"{evaluation.table()}\n\nprotocol {s['protocol']}: {s['dropped']} episode(s) dropped, "
+            f"{s['filtered']} filtered, {s['unparsed_queries']} unparsed queries\n"
+        )
         return self.out
+
+
+def _start_pose(data: CityNav, episode: Episode, rules: Protocol) -> Pose:
+    if rules.altitude_above_ground_m is None:
+        return episode.start
+    ground = data.map_info(episode.map_name).ground_level_m
+    return replace(episode.start, z_m=ground + rules.altitude_above_ground_m)
 
 
 def _not_text(completion) -> TypeError:
@@ -334,12 +402,17 @@ def evaluate(
     limit: int | None = None,
     out_dir=None,
     overwrite: bool = False,
+    protocol: str = "strict",
+    prompt: str = "appendix",
 ) -> Evaluation:
     """Run the closed loop over a split and return (and, with ``out_dir``, write) the results.
 
-    With ``out_dir``, each batch's per-episode records are appended as it finishes; results already in
-    ``out_dir`` are refused before the first episode unless ``overwrite``.
+    ``protocol`` says how episodes count (``PROTOCOLS``: ``strict`` or ``flightgpt``), ``prompt`` which wording
+    the policy is asked in (``citynav.prompt.PROMPTS``). With ``out_dir``, each batch's per-episode records are
+    appended as it finishes; results already in ``out_dir`` are refused before the first episode unless
+    ``overwrite``.
     """
+    rules = protocol_named(protocol)
     for name, value, low in (
         ("queries", queries, 1),
         ("actions_per_query", actions_per_query, 1),
@@ -348,7 +421,13 @@ def evaluate(
     ):
         if value is not None and (not isinstance(value, int) or value < low):
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
-    episodes = data.episodes(split, tier=tier).episodes[:limit]
+    navigation_prompt("", (0.0, 0.0), prompt)  # an unknown wording is refused before any episode runs
+    episodes = data.episodes(split, tier=tier).episodes
+    filtered = 0
+    if rules.max_teacher_actions is not None:
+        kept = [e for e in episodes if len(e.trajectory) - 1 <= rules.max_teacher_actions]
+        filtered, episodes = len(episodes) - len(kept), kept
+    episodes = episodes[:limit]
     if not episodes:
         raise ValueError(f"No episodes to evaluate in split {split!r} under {data.root}.")
     writer = ResultWriter(out_dir, split, overwrite=overwrite) if out_dir is not None else None
@@ -356,7 +435,7 @@ def evaluate(
     bar = tqdm(total=len(episodes), desc=f"Evaluating {getattr(policy, 'name', 'policy')} on {split}", unit="episode")
     for start in range(0, len(episodes), batch_size):
         batch = episodes[start : start + batch_size]
-        envs = [UAVEnv(e.start, max_actions=queries * actions_per_query) for e in batch]
+        envs = [UAVEnv(_start_pose(data, e, rules), max_actions=queries * actions_per_query) for e in batch]
         states = [EpisodeResult(e, metrics=None) for e in batch]
         if isinstance(policy, RandomActionPolicy):
             for episode, env in zip(batch, envs):
@@ -372,19 +451,22 @@ def evaluate(
                         data, batch[i], pose=envs[i].pose, metres_per_pixel=metres_per_pixel, max_pixels=max_pixels
                     )
                     col, row = rendered.frame.to_pixel(envs[i].pose.x_m, envs[i].pose.y_m)
-                    prompt = navigation_prompt(batch[i].description, (float(col), float(row)))
-                    asked.append(Query(batch[i], prompt, rendered.image, rendered.frame, k))
+                    messages = navigation_prompt(batch[i].description, (float(col), float(row)), prompt)
+                    asked.append(Query(batch[i], messages, rendered.image, rendered.frame, k))
                 for i, query, completion in zip(active, asked, _ask(policy, asked)):
                     state, env = states[i], envs[i]
                     if isinstance(completion, BaseException):
                         state.failure = f"policy error: {type(completion).__name__}: {completion}"
+                        state.dropped = rules.drop_errored
                         continue
                     state.completions.append(completion)
                     parsed = parse_completion(completion)
                     location = parsed.target_location
                     if location is None:
-                        state.failure = "parse: " + "; ".join(p for p in parsed.problems if p.startswith("target"))
-                        continue
+                        state.unparsed_queries += 1
+                        if not rules.parse_failure_stays:
+                            state.failure = "parse: " + "; ".join(p for p in parsed.problems if p.startswith("target"))
+                        continue  # flightgpt: a stay-put query, the episode goes on
                     state.predictions_px.append([float(v) for v in location])
                     x, y = query.frame.to_world(location[0], location[1])
                     fly_to(env, (float(x), float(y), env.pose.z_m), actions_per_query)
@@ -403,7 +485,7 @@ def evaluate(
             writer.append(states)
         bar.update(len(batch))
     bar.close()
-    evaluation = Evaluation(split, getattr(policy, "name", type(policy).__name__), results)
+    evaluation = Evaluation(split, getattr(policy, "name", type(policy).__name__), results, rules.name, filtered)
     if writer is not None:
         writer.finish(evaluation)
     return evaluation

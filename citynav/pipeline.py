@@ -28,6 +28,8 @@ class CityNavDataArguments:
         synth_maps / synth_episodes / synth_size_m / synth_seed: The synthetic city, when one is made.
         max_pixels (`int`): Pixel budget of each map image (a full block at 0.1 m/px is ~20k visual tokens).
         metres_per_pixel (`float` or `None`): Render at least this coarse.
+        prompt (`str`): The prompt's wording: ``appendix`` (the paper's, default) or ``released`` (the released
+            training data's); see ``citynav.prompt``.
     """
 
     citynav_root: str | None = field(
@@ -39,6 +41,13 @@ class CityNavDataArguments:
     synth_seed: int = field(default=0, metadata={"help": "Seed of the synthetic city."})
     max_pixels: int = field(default=1024 * 1024, metadata={"help": "Pixel budget of each map image."})
     metres_per_pixel: float | None = field(default=None, metadata={"help": "Render at least this coarse (m/px)."})
+    prompt: str = field(
+        default="appendix",
+        metadata={
+            "help": "Prompt wording: the paper's appendix, or the released training data's.",
+            "choices": ["appendix", "released"],
+        },
+    )
 
 
 @dataclass
@@ -85,7 +94,11 @@ def cached_dataset(
 ):
     """Build a split's GRPO/SFT dataset once (main process), save it under ``output_dir/data``, load it everywhere."""
     scale = f"px{args.max_pixels}" + (f"-mpp{args.metres_per_pixel}" if args.metres_per_pixel else "")
-    name = f"{task}_{split}_{scale}" + (f"_n{limit}" if limit else "")
+    name = (
+        f"{task}_{split}_{scale}"
+        + (f"_n{limit}" if limit else "")
+        + ("" if args.prompt == "appendix" else f"_{args.prompt}")
+    )
     path = Path(output_dir) / "data" / name
     state = PartialState()
     with state.main_process_first():
@@ -97,6 +110,7 @@ def cached_dataset(
                 metres_per_pixel=args.metres_per_pixel,
                 max_pixels=args.max_pixels,
                 limit=limit,
+                prompt=args.prompt,
             ).save_to_disk(str(path))
     return load_from_disk(str(path))
 
@@ -204,6 +218,7 @@ def args_key(args: CityNavDataArguments) -> dict:
         "metres_per_pixel",
         "train_split",
         "train_limit",
+        "prompt",
     )
     return {name: getattr(args, name, None) for name in fields}
 
@@ -228,6 +243,8 @@ def evaluate_baselines(
     max_pixels=1024 * 1024,
     metres_per_pixel=None,
     overwrite=False,
+    protocol="strict",
+    prompt="appendix",
 ):
     """The baselines' closed loop on the same splits and episodes as the model's, each in ``out_dir/<name>``."""
     from .evaluate import BASELINES, evaluate
@@ -245,6 +262,8 @@ def evaluate_baselines(
             metres_per_pixel=metres_per_pixel,
             out_dir=Path(out_dir) / name,
             overwrite=overwrite,
+            protocol=protocol,
+            prompt=prompt,
         )
         for name in names
         for split in splits
@@ -267,6 +286,8 @@ def evaluate_splits(
     max_pixels=1024 * 1024,
     metres_per_pixel=None,
     overwrite=False,
+    protocol="strict",
+    prompt="appendix",
 ):
     """Closed-loop evaluation of a model on each split (skipping splits the data root does not have)."""
     from .evaluate import HFPolicy, evaluate
@@ -291,6 +312,8 @@ def evaluate_splits(
                 metres_per_pixel=metres_per_pixel,
                 out_dir=out_dir,
                 overwrite=overwrite,
+                protocol=protocol,
+                prompt=prompt,
             )
         )
     return evaluations

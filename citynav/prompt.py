@@ -1,4 +1,10 @@
-"""The paper's prompt (appendix "Prompts Template"), as conversational messages for TRL.
+"""The task prompt as conversational messages for TRL, in the two wordings the paper's work used.
+
+- ``appendix`` (default): the paper's appendix "Prompts Template", word for word.
+- ``released``: the wording of the released FlightGPT / SA-GCS training data (FlightGPT's
+  ``LLaMA-Factory/data/process_data.py``: "equipped for", bracketed section titles, "Street-related landmark
+  regions", "always positioned near"), which the published models were trained and evaluated with. Its
+  markdown line breaks (two trailing spaces) are kept.
 
 The image is not a content block here: TRL puts the map image before the first user text from the
 dataset's ``image`` column, so the stored prompt stays plain text messages.
@@ -33,17 +39,62 @@ Your reasoning may include:
     - The bounding box of that region in the following format: {{"landmark_bbox": [x1, y1, x2, y2]}}"""
 
 
-def user_prompt(description: str, cur_pose_px: tuple[float, float]) -> str:
+RELEASED_SYSTEM_MESSAGE = "You are an intelligent autonomous aerial vehicle (UAV) equipped for real-world navigation and visual target localization."
+
+RELEASED_USER_TEMPLATE = "\n".join(
+    [
+        "[Mission Objective]  ",
+        "Your mission is to locate a specific target described via natural language instructions.",
+        "",
+        "[Details of the Target]  ",
+        "{description}",
+        "",
+        "[Environmental Perception]  ",
+        "- The UAV's current position is indicated by the starting point of an arrow in the image, with its orientation represented by the arrow's direction.  ",
+        "- The yellow box outlines the UAV's current field of view, centered at pixel coordinates: cur_pose = {cur_pose}.  ",
+        "- Street-related landmark regions are visually marked using red masks.",
+        "",
+        "[Operational Guidance]  ",
+        "- The target is always positioned near a red-masked street landmark.  ",
+        "- Use both the instruction and the visual scene to identify the most relevant red-masked landmark region.  ",
+        "- Reason about the likely relative position of the target with respect to that landmark.",
+        "",
+        "[Output Format Specification]  ",
+        "- Present your reasoning within `<think>` and `</think>` tags.  ",
+        "  For example, your reasoning may include the following elements:  ",
+        "  - A semantic interpretation of the instruction.  ",
+        "  - Identification of the correct landmark region.  ",
+        "  - The bounding box of that region in the format:  ",
+        '    `{{"landmark_bbox": [x1, y1, x2, y2]}}`  ',
+        "",
+        "- Then provide your final answer within `<answer>` and `</answer>` tags as:  ",
+        '  `{{"target_location": [x, y]}}`',
+        "    ",
+        "    ",
+    ]
+)
+
+PROMPTS = {"appendix": (SYSTEM_MESSAGE, USER_TEMPLATE), "released": (RELEASED_SYSTEM_MESSAGE, RELEASED_USER_TEMPLATE)}
+
+
+def _check_style(style: str) -> None:
+    if style not in PROMPTS:
+        raise ValueError(f"Unknown prompt {style!r}; expected one of {sorted(PROMPTS)}.")
+
+
+def user_prompt(description: str, cur_pose_px: tuple[float, float], style: str = "appendix") -> str:
     """The user turn: the target description and the UAV's pixel position ``[col, row]`` on the map image."""
+    _check_style(style)
     col, row = cur_pose_px
-    return USER_TEMPLATE.format(description=description, cur_pose=f"[{int(round(col))}, {int(round(row))}]")
+    return PROMPTS[style][1].format(description=description, cur_pose=f"[{int(round(col))}, {int(round(row))}]")
 
 
-def navigation_prompt(description: str, cur_pose_px: tuple[float, float]) -> list[dict]:
-    """``[system, user]`` messages; pair them with the rendered map as the row's ``image``."""
+def navigation_prompt(description: str, cur_pose_px: tuple[float, float], style: str = "appendix") -> list[dict]:
+    """``[system, user]`` messages in the ``style`` wording; pair them with the rendered map as the row's ``image``."""
+    _check_style(style)
     return [
-        {"role": "system", "content": SYSTEM_MESSAGE},
-        {"role": "user", "content": user_prompt(description, cur_pose_px)},
+        {"role": "system", "content": PROMPTS[style][0]},
+        {"role": "user", "content": user_prompt(description, cur_pose_px, style)},
     ]
 
 

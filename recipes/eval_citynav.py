@@ -15,7 +15,7 @@ from pathlib import Path
 from trl import ModelConfig, TrlParser
 
 from citynav.data import CityNav
-from citynav.evaluate import BASELINES, evaluate, refuse_existing_results
+from citynav.evaluate import BASELINES, PROTOCOLS, evaluate, refuse_existing_results
 from citynav.pipeline import CityNavDataArguments, data_root, evaluate_splits, load_vision_model
 from citynav.report import PIPELINE_ONLY_NOTE, write_report
 
@@ -26,6 +26,14 @@ class EvalCityNavArguments(CityNavDataArguments):
 
     output_dir: str = field(default="outputs/eval-citynav", metadata={"help": "Where results and the report go."})
     overwrite: bool = field(default=False, metadata={"help": "Replace results already in output_dir."})
+    protocol: str = field(
+        default="strict",
+        metadata={
+            "help": "How episodes count: strict (ours) or flightgpt (FlightGPT's released evaluation: "
+            "2,000 new tokens unless max_new_tokens is set).",
+            "choices": ["strict", "flightgpt"],
+        },
+    )
     policy: str | None = field(
         default=None, metadata={"help": "A baseline instead of a model.", "choices": sorted(BASELINES)}
     )
@@ -35,7 +43,9 @@ class EvalCityNavArguments(CityNavDataArguments):
     limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
     queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
-    max_new_tokens: int = field(default=512, metadata={"help": "Completion budget of each query (training: 512)."})
+    max_new_tokens: int | None = field(
+        default=None, metadata={"help": "Completion budget of each query; None: the protocol's (512 or 2,000)."}
+    )
     batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
     tiny_max_image_tokens: int = field(
         default=64, metadata={"help": "Visual tokens per image of the tiny default model."}
@@ -47,6 +57,8 @@ def main(args, model_args):
     out = Path(args.output_dir)
     if not args.overwrite:  # before a model is loaded: a collision costs nothing
         refuse_existing_results(out, args.splits)
+    if args.max_new_tokens is None:
+        args.max_new_tokens = PROTOCOLS[args.protocol].max_new_tokens
     note = None
     if args.policy is not None:
         data = CityNav(root)
@@ -63,6 +75,8 @@ def main(args, model_args):
                 metres_per_pixel=args.metres_per_pixel,
                 out_dir=out,
                 overwrite=args.overwrite,
+                protocol=args.protocol,
+                prompt=args.prompt,
             )
             for split in args.splits
             if data.episode_path(split).is_file()
@@ -85,6 +99,8 @@ def main(args, model_args):
             max_pixels=args.max_pixels,
             metres_per_pixel=args.metres_per_pixel,
             overwrite=args.overwrite,
+            protocol=args.protocol,
+            prompt=args.prompt,
         )
         title = model_args.model_name_or_path or "tiny default model"
     report = write_report(out / "report", [], evaluations, title=title, note=note)

@@ -47,6 +47,7 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
         score_difficulty: Score SA-DE with the base model when the training set has no difficulty column.
         rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
         eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
+        eval_protocol: How the closed loop counts episodes (``citynav.evaluate.PROTOCOLS``).
         eval_baselines: Baselines evaluated on the same episodes (rows of the report's table).
         reward_probe_rows / reward_probe_samples: The before/after reward probe on fixed prompts.
         tiny_warm_start_steps / tiny_warm_start_learning_rate: The embedded default's SFT warm start.
@@ -69,6 +70,13 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
         default=512, metadata={"help": "Completion budget of each query (training: 512)."}
     )
     eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
+    eval_protocol: str = field(
+        default="strict",
+        metadata={
+            "help": "How episodes count: strict (ours) or flightgpt (FlightGPT's released evaluation).",
+            "choices": ["strict", "flightgpt"],
+        },
+    )
     eval_baselines: list[str] = field(
         default_factory=lambda: ["random", "landmark"],
         metadata={"help": "Baselines evaluated on the same episodes, as rows beside the model's (empty: none)."},
@@ -184,6 +192,8 @@ def main(script_args, training_args, model_args):
                 max_pixels=script_args.max_pixels,
                 metres_per_pixel=script_args.metres_per_pixel,
                 overwrite=True,  # the run's own folder: a rerun replaces its model, and its evaluation with it
+                protocol=script_args.eval_protocol,
+                prompt=script_args.prompt,
             )
         evaluations += evaluate_baselines(
             root,
@@ -196,6 +206,8 @@ def main(script_args, training_args, model_args):
             max_pixels=script_args.max_pixels,
             metres_per_pixel=script_args.metres_per_pixel,
             overwrite=True,
+            protocol=script_args.eval_protocol,
+            prompt=script_args.prompt,
         )
     if trainer.accelerator.is_main_process:
         scaled = None

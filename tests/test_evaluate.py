@@ -87,3 +87,74 @@ def test_episodes_are_written_as_they_finish_so_a_crash_keeps_them(city_root, tm
 def test_sizes_below_one_are_refused(city_root, setting):
     with pytest.raises(ValueError, match=f"{next(iter(setting))} must be an integer >= 1"):
         evaluate(CityNav(city_root), "val_seen", OraclePolicy(), **setting)
+
+
+def test_flightgpt_protocol_counts_as_flightgpt_did(city_root, tmp_path):
+    import shutil
+
+    from citynav.data import CityNav as Root
+
+    root = tmp_path / "city"
+    shutil.copytree(city_root, root)
+    path = root / "citynav" / "citynav_val_unseen.json"
+    records = json.loads(path.read_text())
+    records[0]["trajectory"] = records[0]["trajectory"] + [records[0]["trajectory"][-1]] * 501  # 501+ actions
+    path.write_text(json.dumps(records))
+    data = Root(root)
+    calls = []
+
+    def first_query_babbles(queries):
+        calls.extend(q.index for q in queries)
+        return ["no idea" if q.index == 0 else text for q, text in zip(queries, OraclePolicy()(queries))]
+
+    strict = evaluate(data, "val_unseen", first_query_babbles, max_pixels=300 * 300)
+    assert strict.summary["protocol"] == "strict" and strict.summary["filtered"] == 0
+    assert all(r.failure.startswith("parse:") for r in strict.results)  # strict: the episode fails at once
+    flight = evaluate(data, "val_unseen", first_query_babbles, max_pixels=300 * 300, protocol="flightgpt",
+                      out_dir=tmp_path / "eval")
+    summary = flight.summary
+    assert summary["protocol"] == "flightgpt" and summary["filtered"] == 1
+    assert len(flight.results) == len(records) - 1 and summary["unparsed_queries"] == len(flight.results)
+    for result in flight.results:  # the first query stayed put; the second flew to the target
+        assert result.failure is None and result.metrics.success
+        ground = data.map_info(result.episode.map_name).ground_level_m
+        assert result.episode.start.z_m != ground + 50.0
+    text = (tmp_path / "eval" / "metrics_val_unseen.md").read_text()
+    assert "protocol flightgpt: 0 episode(s) dropped, 1 filtered" in text
+    assert json.loads((tmp_path / "eval" / "summary_val_unseen.json").read_text())["protocol"] == "flightgpt"
+
+
+def test_flightgpt_protocol_flies_at_ground_plus_50_m_and_drops_errored_episodes(city_root):
+    from citynav import evaluate as evaluation_module
+
+    data = CityNav(city_root)
+    starts = []
+    real = evaluation_module.UAVEnv
+
+    def recording_env(start, **kwargs):
+        starts.append(start)
+        return real(start, **kwargs)
+
+    def raises_on_odd(queries):
+        if any(q.episode.object_id % 2 for q in queries):
+            raise RuntimeError("out of memory")
+        return OraclePolicy()(queries)
+
+    evaluation_module.UAVEnv = recording_env
+    try:
+        flight = evaluate(data, "test_unseen", raises_on_odd, max_pixels=300 * 300, protocol="flightgpt", batch_size=1)
+    finally:
+        evaluation_module.UAVEnv = real
+    for start, result in zip(starts, flight.results):
+        assert start.z_m == pytest.approx(data.map_info(result.episode.map_name).ground_level_m + 50.0)
+    odd = [r for r in flight.results if r.episode.object_id % 2]
+    assert odd and all(r.dropped for r in odd) and flight.summary["dropped"] == len(odd)
+    assert flight.summary["overall"]["episodes"] == len(flight.results) - len(odd)
+    assert flight.summary["overall"]["SR"] == 100.0  # the dropped episodes do not count against it
+
+
+def test_an_unknown_protocol_or_prompt_is_refused(city_root):
+    with pytest.raises(ValueError, match="Unknown evaluation protocol 'lenient'"):
+        evaluate(CityNav(city_root), "val_seen", OraclePolicy(), protocol="lenient")
+    with pytest.raises(ValueError, match="Unknown prompt 'short'"):
+        evaluate(CityNav(city_root), "val_seen", OraclePolicy(), prompt="short")

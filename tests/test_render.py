@@ -66,3 +66,19 @@ def test_max_pixels_budget_downscales_everything_together():
     width, height = rendered.frame.size_px
     assert rendered.image.shape[:2] == (height, width) and width * height <= 100 * 100
     assert px(rendered, 30.0, 30.0).tolist() == [0, 255, 0]
+
+
+def test_the_released_prompt_renders_with_the_released_wording(city_root):
+    from citynav.build import build_dataset
+    from citynav.data import CityNav
+    from citynav.prompt import navigation_prompt
+
+    released = build_dataset(CityNav(city_root), "val_seen", max_pixels=64 * 64, prompt="released")[0]["prompt"]
+    appendix = build_dataset(CityNav(city_root), "val_seen", max_pixels=64 * 64)[0]["prompt"]
+    assert "equipped for real-world navigation" in released[0]["content"]
+    assert "capable of real-world navigation" in appendix[0]["content"]
+    user = released[1]["content"]
+    for phrase in ("[Mission Objective]  \n", "Street-related landmark regions", "always positioned near a red-masked"):
+        assert phrase in user
+    assert "Mission Objective:\n" in appendix[1]["content"] and "Street-related" not in appendix[1]["content"]
+    assert "cur_pose = [12, 35]" in navigation_prompt("x", (12.4, 34.6), "released")[1]["content"]
