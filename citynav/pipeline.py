@@ -57,10 +57,19 @@ class CityNavTrainingArguments(CityNavDataArguments):
     Args:
         train_split (`str`): Split to train on.
         train_limit (`int` or `None`): Only the first N episodes.
+        lora_scope (`str` or `None`): Which layers LoRA trains (``LORA_SCOPES``); None: ``lora_target_modules``.
         tiny_max_image_tokens (`int`): Visual tokens per image of the embedded tiny model (no model given).
     """
 
     train_split: str = field(default="train_seen", metadata={"help": "Split to train on."})
+    lora_scope: str | None = field(
+        default=None,
+        metadata={
+            "help": "With --use_peft: 'attention' (the LM's q/k/v/o) or 'language_model_linear' (every LM linear "
+            "layer, MLP included: FlightGPT's); None: --lora_target_modules as given.",
+            "choices": [None, "attention", "language_model_linear"],
+        },
+    )
     train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
     tiny_max_image_tokens: int = field(
         default=64, metadata={"help": "Visual tokens per image of the tiny default model."}
@@ -127,14 +136,49 @@ def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
 
         model, processor, _ = tiny_vl(tokenizer_corpus(), max_image_tokens=tiny_max_image_tokens)
         return model, processor, True
+    import trl_curriculum.offline  # noqa: F401 - registers the offline tiny processor, for models built with it
+
     kwargs = {"revision": model_args.model_revision}
     if model_args.attn_implementation is not None:
         kwargs["attn_implementation"] = model_args.attn_implementation
     if model_args.dtype not in (None, "auto"):
         kwargs["dtype"] = model_args.dtype
+    path = Path(model_args.model_name_or_path)
+    if (path / "adapter_config.json").exists():  # an SFT LoRA adapter: merged into its base, as FlightGPT does
+        import json
+
+        from peft import PeftModel
+
+        base = json.loads((path / "adapter_config.json").read_text())["base_model_name_or_path"]
+        processor_source = path if (path / "preprocessor_config.json").exists() else base
+        processor = AutoProcessor.from_pretrained(processor_source)
+        model = PeftModel.from_pretrained(AutoModelForImageTextToText.from_pretrained(base, **kwargs), path)
+        print(f"Loaded the LoRA adapter {path} onto its base {base} and merged it.")
+        return model.merge_and_unload(), processor, False
     processor = AutoProcessor.from_pretrained(model_args.model_name_or_path, **kwargs)
     model = AutoModelForImageTextToText.from_pretrained(model_args.model_name_or_path, **kwargs)
     return model, processor, False
+
+
+LORA_SCOPES = {
+    # the language model's attention projections (the vision tower's are named qkv / proj, so stay frozen)
+    "attention": ["q_proj", "k_proj", "v_proj", "o_proj"],
+    # every linear layer of the language model, MLP included (FlightGPT / the released trainer); a regex, since
+    # the vision tower's MLP shares the gate/up/down_proj names and stays frozen
+    "language_model_linear": r".*language_model\..*\.(q_proj|k_proj|v_proj|o_proj|gate_proj|up_proj|down_proj)",
+}
+
+
+def peft_config_for(model_args, lora_scope: str | None):
+    """TRL's LoRA config from ``model_args``, its target modules set by ``lora_scope`` when one is given."""
+    from trl import get_peft_config
+
+    config = get_peft_config(model_args)
+    if config is not None and lora_scope is not None:
+        if lora_scope not in LORA_SCOPES:
+            raise ValueError(f"Unknown lora_scope {lora_scope!r}; expected one of {sorted(LORA_SCOPES)}.")
+        config.target_modules = LORA_SCOPES[lora_scope]
+    return config
 
 
 def warm_start_tiny(

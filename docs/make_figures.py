@@ -1,5 +1,5 @@
 """Regenerate the README's pictures (offline, CPU, ~30 s): a rendered map, an SA-DE heatmap overlay, the
-sampling drift of SA-GCS over a run.
+sampling drift of SA-GCS over a run, and what sigma 0.3 means on raw SA-DE scores vs on their ranks.
 
     python docs/make_figures.py
 """
@@ -20,7 +20,12 @@ from citynav.synth import synthesize
 from trl_curriculum.difficulty import DifficultyEstimator
 from trl_curriculum.difficulty.scorer import mask_from, overlay
 from trl_curriculum.offline import tiny_vl
-from trl_curriculum.plots import plot_difficulty_distribution, plot_sampling_drift, scheduled_mus
+from trl_curriculum.plots import (
+    plot_difficulty_distribution,
+    plot_sampling_drift,
+    plot_scale_comparison,
+    scheduled_mus,
+)
 from trl_curriculum.scales import scale_difficulties
 
 OUT = Path(__file__).parent / "images"
@@ -58,6 +63,9 @@ def main():
             OUT / "sampling_drift.png",
             title="SA-GCS sampling over 2,000 steps (mu0 0, sigma 0.3)",
         )
+    # raw SA-DE scores as attention gives them: clustered just below 1 (the released code's example: 0.998)
+    raw = 1.0 - np.random.default_rng(0).beta(2.0, 400.0, size=5000)
+    plot_scale_comparison(raw, 0.3, OUT / "scale_comparison.png")
     print(f"Wrote figures to {OUT}")
 
 

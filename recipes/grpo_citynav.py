@@ -19,12 +19,13 @@ from pathlib import Path
 
 from accelerate import PartialState
 from embedded_default import with_embedded_default
-from trl import ModelConfig, TrlParser, get_peft_config
+from trl import ModelConfig, TrlParser
 
 from citynav.pipeline import (
     CityNavTrainingArguments,
     evaluate_baselines,
     evaluate_splits,
+    peft_config_for,
     reward_probe,
     training_inputs,
     warm_start_tiny,
@@ -156,7 +157,7 @@ def main(script_args, training_args, model_args):
         reward_funcs=funcs,
         train_dataset=dataset,
         processing_class=processor,
-        peft_config=get_peft_config(model_args),
+        peft_config=peft_config_for(model_args, script_args.lora_scope),
         callbacks=callbacks,
     )
     if script_args.reward_probe_rows and trainer.accelerator.is_main_process:

@@ -12,13 +12,13 @@ recipes/configs/tiny-cpu/sft/config_citynav.yaml.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from embedded_default import with_embedded_default
-from trl import ModelConfig, SFTConfig, SFTTrainer, TrlParser, get_peft_config
+from trl import ModelConfig, SFTConfig, SFTTrainer, TrlParser
 
-from citynav.pipeline import CityNavTrainingArguments, training_inputs
+from citynav.pipeline import CityNavTrainingArguments, peft_config_for, training_inputs
 from citynav.report import PIPELINE_ONLY_NOTE
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "sft" / "config_citynav.yaml"
@@ -26,7 +26,16 @@ DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "sft" / "confi
 
 @dataclass
 class SFTCityNavArguments(CityNavTrainingArguments):
-    """Script arguments of the CityNav SFT recipe: those of ``CityNavTrainingArguments``."""
+    """Script arguments of the CityNav SFT recipe (plus ``CityNavTrainingArguments``).
+
+    Args:
+        merge_adapter: With --use_peft, also write the adapter merged into its base to ``<output_dir>/merged``,
+            the model FlightGPT hands to RL (``grpo_citynav.py`` takes either that or the adapter itself).
+    """
+
+    merge_adapter: bool = field(
+        default=False, metadata={"help": "With --use_peft, also save the merged model to <output_dir>/merged."}
+    )
 
 
 def main(script_args, training_args, model_args):
@@ -38,7 +47,7 @@ def main(script_args, training_args, model_args):
         args=training_args,
         train_dataset=dataset,
         processing_class=processor,
-        peft_config=get_peft_config(model_args),
+        peft_config=peft_config_for(model_args, script_args.lora_scope),
     )
     trainer.train(resume_from_checkpoint=training_args.resume_from_checkpoint)
     trainer.save_model(training_args.output_dir)
@@ -50,6 +59,20 @@ def main(script_args, training_args, model_args):
                 f"SFT loss {losses[0]:.3f} -> {losses[-1]:.3f} over {trainer.state.global_step} steps; "
                 f"saved to {training_args.output_dir}"
             )
+    if script_args.merge_adapter:
+        zero3 = trainer.is_deepspeed_enabled and trainer.accelerator.state.deepspeed_plugin.zero_stage == 3
+        if not hasattr(trainer.model, "merge_and_unload"):
+            print("--merge_adapter: the model was trained without --use_peft, so it is already whole.")
+        elif zero3 or trainer.is_fsdp_enabled:
+            print(
+                f"--merge_adapter needs whole parameters: pass {training_args.output_dir} (the adapter) to "
+                "grpo_citynav.py, which merges it when it loads."
+            )
+        elif trainer.accelerator.is_main_process:
+            merged = Path(training_args.output_dir) / "merged"
+            trainer.accelerator.unwrap_model(trainer.model).merge_and_unload().save_pretrained(merged)
+            processor.save_pretrained(merged)
+            print(f"Merged the adapter into its base: {merged}")
     return trainer
 
 

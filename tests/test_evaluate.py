@@ -110,8 +110,9 @@ def test_flightgpt_protocol_counts_as_flightgpt_did(city_root, tmp_path):
     strict = evaluate(data, "val_unseen", first_query_babbles, max_pixels=300 * 300)
     assert strict.summary["protocol"] == "strict" and strict.summary["filtered"] == 0
     assert all(r.failure.startswith("parse:") for r in strict.results)  # strict: the episode fails at once
-    flight = evaluate(data, "val_unseen", first_query_babbles, max_pixels=300 * 300, protocol="flightgpt",
-                      out_dir=tmp_path / "eval")
+    flight = evaluate(
+        data, "val_unseen", first_query_babbles, max_pixels=300 * 300, protocol="flightgpt", out_dir=tmp_path / "eval"
+    )
     summary = flight.summary
     assert summary["protocol"] == "flightgpt" and summary["filtered"] == 1
     assert len(flight.results) == len(records) - 1 and summary["unparsed_queries"] == len(flight.results)

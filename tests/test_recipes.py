@@ -207,11 +207,18 @@ def test_every_config_parses_into_the_right_dataclasses(path):
     if "Qwen2.5-VL" in str(path):
         assert model.model_name_or_path == f"Qwen/{path.parts[-3]}" and model.use_peft
         if stage == "grpo":
-            assert training.curriculum == path.stem.removeprefix("config_")
+            assert training.curriculum == path.stem.removeprefix("config_").removesuffix("_ours")
+            released = not path.stem.endswith("_ours")  # the released setup; _ours: our choices
+            assert (script.lora_scope == "language_model_linear") == released
+            assert (training.lr_scheduler_type == "linear") == released and (script.prompt == "released") == released
+            assert (script.eval_protocol == "flightgpt") == released and (training.loss_type == "grpo") == released
+            if training.curriculum != "uniform":
+                assert training.curriculum_difficulty_scale == ("raw" if released else "rank")
             assert (training.learning_rate, training.max_steps, training.num_generations) == (1e-5, 2000, 4)
             assert training.curriculum_sigma == 0.3 and training.curriculum_mu0 == 0.0 and training.beta == 0.04
         else:
             assert (training.learning_rate, training.num_train_epochs) == (2e-5, 2)
+            assert script.lora_scope == "language_model_linear" and script.merge_adapter
             assert training.per_device_train_batch_size * training.gradient_accumulation_steps * 2 == 16
 
 
@@ -305,3 +312,70 @@ def test_trl_curriculum_grpo_asks_for_a_model_and_data_first(tmp_path, capsys, a
     with pytest.raises(SystemExit):
         trl_curriculum_main(["grpo", *argv, "--output_dir", str(tmp_path)])
     assert message in capsys.readouterr().err
+
+
+def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
+    sft = tmp_path / "sft"
+    out = run(
+        [
+            sys.executable,
+            str(RECIPES / "sft_citynav.py"),
+            "--output_dir",
+            str(sft),
+            "--max_steps",
+            "2",
+            "--use_peft",
+            "true",
+            "--lora_r",
+            "4",
+            "--lora_alpha",
+            "8",
+            "--lora_scope",
+            "language_model_linear",
+            "--merge_adapter",
+            "true",
+            "--synth_episodes",
+            "12",
+        ]
+    )
+    assert "Merged the adapter into its base" in out
+    adapter = json.loads((sft / "adapter_config.json").read_text())
+    assert "language_model" in adapter["target_modules"] and "gate_proj" in adapter["target_modules"]
+    from safetensors import safe_open
+
+    with safe_open(str(sft / "adapter_model.safetensors"), "pt") as weights:
+        names = list(weights.keys())
+    assert any(".mlp.gate_proj.lora_A" in n for n in names)  # the LM's MLP is trained, as FlightGPT does
+    assert not any("visual" in n for n in names)  # the vision tower stays frozen
+    grpo = [
+        sys.executable,
+        str(RECIPES / "grpo_citynav.py"),
+        "--max_steps",
+        "1",
+        "--per_device_train_batch_size",
+        "2",
+        "--num_generations",
+        "2",
+        "--max_completion_length",
+        "8",
+        "--use_cpu",
+        "true",
+        "--bf16",
+        "false",
+        "--report_to",
+        "none",
+        "--save_strategy",
+        "no",
+        "--eval_splits",
+        "[]",
+        "--max_pixels",
+        "50176",
+        "--synth_episodes",
+        "12",
+        "--learning_rate",
+        "1e-4",
+    ]
+    out = run(grpo + ["--model_name_or_path", str(sft), "--output_dir", str(tmp_path / "from-adapter")])
+    assert "Loaded the LoRA adapter" in out and (tmp_path / "from-adapter" / "model.safetensors").exists()
+    run(grpo + ["--model_name_or_path", str(sft / "merged"), "--output_dir", str(tmp_path / "from-merged")])
+    assert (tmp_path / "from-merged" / "model.safetensors").exists()

@@ -78,7 +78,11 @@ def test_the_released_prompt_renders_with_the_released_wording(city_root):
     assert "equipped for real-world navigation" in released[0]["content"]
     assert "capable of real-world navigation" in appendix[0]["content"]
     user = released[1]["content"]
-    for phrase in ("[Mission Objective]  \n", "Street-related landmark regions", "always positioned near a red-masked"):
+    for phrase in (
+        "[Mission Objective]  \n",
+        "Street-related landmark regions",
+        "always positioned near a red-masked",
+    ):
         assert phrase in user
     assert "Mission Objective:\n" in appendix[1]["content"] and "Street-related" not in appendix[1]["content"]
     assert "cur_pose = [12, 35]" in navigation_prompt("x", (12.4, 34.6), "released")[1]["content"]

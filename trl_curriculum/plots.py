@@ -105,3 +105,24 @@ def _save(fig, out_png) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_scale_comparison(raw_difficulty, sigma: float, out_png, mus: Sequence[float] = (0.0, 0.5, 1.0)) -> Path:
+    """What sigma means on each scale: the Gaussian's sampling probability of every prompt (ordered by
+    difficulty) at several mu, on the raw scores and on their ranks. Raw attention scores cluster near 1, where
+    a sigma of 0.3 is nearly flat; ranks spread them over [0, 1]."""
+    raw = np.sort(np.asarray(raw_difficulty, dtype=np.float64))
+    quantile = np.linspace(0.0, 1.0, raw.size)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
+    for ax, scale in zip(axes, ("raw", "rank")):
+        values = scale_difficulties(raw, scale)
+        for mu in mus:
+            p = gaussian_probabilities(values, mu, sigma) * raw.size  # 1 = uniform
+            ax.plot(quantile, p, lw=1.8, label=f"mu = {mu:g} (max/min {p.max() / p.min():.2f}x)")
+        ax.set(xlabel="prompts ordered by difficulty (quantile)", title=f"{scale} scale, sigma {sigma:g}")
+        ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("sampling weight (1 = uniform)")
+    fig.suptitle(f"raw scores in [{raw.min():.4f}, {raw.max():.4f}]", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out_png)

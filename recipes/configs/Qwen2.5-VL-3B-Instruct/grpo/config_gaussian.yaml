@@ -1,9 +1,11 @@
-# GRPO on CityNav with Qwen2.5-VL-3B-Instruct: SA-GCS (Gaussian curriculum).
-# The paper's RL hyperparameters (lr 1e-5, 1 epoch, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step) and
-# FlightGPT's where the paper is silent (4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing,
-# ZeRO-2, beta 0.04, 512 completion tokens, temperature 1).
-# 2 prompts per step = per_device_train_batch_size 4 completions x 2 GPUs / 4 generations; on N GPUs keep
-# per_device x N / num_generations = 2 by changing per_device_train_batch_size or gradient_accumulation_steps.
+# GRPO on CityNav with Qwen2.5-VL-3B-Instruct: SA-GCS (Gaussian curriculum), as the released code ran it (README,
+# "Reproducing the paper"): raw SA-DE scale, LoRA on every language-model linear layer, linear LR
+# decay, per-sequence loss normalisation, the released code's map resolution and prompt, FlightGPT's
+# evaluation protocol. Not yet switchable here (see the README's table): SA-DE is scored by the model
+# that starts the run (the paper: always the base Qwen2.5-VL-7B, description-only text, half resolution).
+# The paper's RL hyperparameters: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step;
+# FlightGPT's 4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing, ZeRO-2, beta 0.04,
+# 512 completion tokens, temperature 1.
 #   accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/grpo_citynav.py \
 #       --config recipes/configs/Qwen2.5-VL-3B-Instruct/grpo/config_gaussian.yaml --citynav_root /data/citynav
 model_name_or_path: Qwen/Qwen2.5-VL-3B-Instruct
@@ -13,8 +15,8 @@ use_peft: true
 lora_r: 64
 lora_alpha: 128
 lora_dropout: 0.05
-lora_target_modules: [q_proj, k_proj, v_proj, o_proj]   # the language model's attention: the vision tower stays frozen
-output_dir: outputs/Qwen2.5-VL-3B-Instruct/grpo-gaussian
+lora_scope: language_model_linear   # every LM linear layer, MLP included; the vision tower stays frozen
+output_dir: outputs/Qwen2.5-VL-3B-Instruct/grpo-gaussian-released
 bf16: true
 gradient_checkpointing: true
 seed: 42
@@ -22,21 +24,24 @@ curriculum: gaussian
 curriculum_mu0: 0.0
 curriculum_sigma: 0.3
 curriculum_schedule: linear
-curriculum_difficulty_scale: rank
+curriculum_difficulty_scale: raw     # the SA-DE score as it is, as the released sampler uses it
 max_steps: 2000
 learning_rate: 1.0e-5
-lr_scheduler_type: constant
+lr_scheduler_type: linear           # the released trainer's default decay
 per_device_train_batch_size: 4
 gradient_accumulation_steps: 1
 num_generations: 4
 max_completion_length: 512
 temperature: 1.0
 beta: 0.04
+loss_type: grpo                     # per-sequence normalisation, as the released trainer
 epsilon: 0.2
 logging_steps: 10
 save_strategy: steps
 save_steps: 250
 report_to: tensorboard
-max_pixels: 1003520            # 1,280 visual tokens per map image
+max_pixels: 16032016              # the released code's budget: the whole block at ~0.1 m/px
 eval_splits: [val_seen, val_unseen, test_unseen]
 eval_max_new_tokens: 512
+prompt: released                    # the released training data's wording
+eval_protocol: flightgpt            # FlightGPT's released evaluation

@@ -1,12 +1,14 @@
-# GRPO on CityNav with Qwen2.5-VL-3B-Instruct: adaptive Gaussian curriculum.
-# The paper's RL hyperparameters (lr 1e-5, 1 epoch, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step) and
-# FlightGPT's where the paper is silent (4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing,
-# ZeRO-2, beta 0.04, 512 completion tokens, temperature 1).
-# 2 prompts per step = per_device_train_batch_size 4 completions x 2 GPUs / 4 generations; on N GPUs keep
-# per_device x N / num_generations = 2 by changing per_device_train_batch_size or gradient_accumulation_steps.
+# GRPO on CityNav with Qwen2.5-VL-7B-Instruct: adaptive Gaussian curriculum (ours), with OUR choices where we differ from the
+# released code (README, "Reproducing the paper"): rank-scaled difficulty, LoRA on the LM's attention
+# only, a constant learning rate, TRL's default loss aggregation (dapo), ~1 MP map images, the paper's
+# appendix prompt, our strict evaluation protocol. Adaptive is ours: the paper has no such row.
+# Shared with the paper: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step; FlightGPT's 4
+# generations, LoRA r64 / alpha 128, bf16, gradient checkpointing, ZeRO-2, beta 0.04, 512 completion
+# tokens, temperature 1. 2 prompts per step = per_device_train_batch_size 4 x 2 GPUs / 4 generations;
+# on N GPUs keep per_device x N / num_generations = 2.
 #   accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/grpo_citynav.py \
-#       --config recipes/configs/Qwen2.5-VL-3B-Instruct/grpo/config_adaptive.yaml --citynav_root /data/citynav
-model_name_or_path: Qwen/Qwen2.5-VL-3B-Instruct
+#       --config recipes/configs/Qwen2.5-VL-7B-Instruct/grpo/config_adaptive_ours.yaml --citynav_root /data/citynav
+model_name_or_path: Qwen/Qwen2.5-VL-7B-Instruct
 dtype: bfloat16
 attn_implementation: flash_attention_2
 use_peft: true
@@ -14,7 +16,7 @@ lora_r: 64
 lora_alpha: 128
 lora_dropout: 0.05
 lora_target_modules: [q_proj, k_proj, v_proj, o_proj]   # the language model's attention: the vision tower stays frozen
-output_dir: outputs/Qwen2.5-VL-3B-Instruct/grpo-adaptive
+output_dir: outputs/Qwen2.5-VL-7B-Instruct/grpo-adaptive-ours
 bf16: true
 gradient_checkpointing: true
 seed: 42
