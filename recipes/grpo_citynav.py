@@ -13,6 +13,7 @@ Without --config and without a model it reads recipes/configs/tiny-cpu/grpo/conf
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +26,7 @@ from citynav.pipeline import (
     CityNavTrainingArguments,
     evaluate_baselines,
     evaluate_splits,
+    load_vision_model,
     peft_config_for,
     reward_probe,
     training_inputs,
@@ -45,7 +47,8 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
 
     Args:
         eval_splits / eval_limit: Closed-loop evaluation after training (empty: none).
-        score_difficulty: Score SA-DE with the base model when the training set has no difficulty column.
+        score_difficulty: Score SA-DE before training when the training set has no difficulty column.
+        difficulty_model / sade_protocol: Which model scores SA-DE and how (``trl_curriculum.difficulty.scorer``).
         rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
         eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
         eval_protocol: How the closed loop counts episodes (``citynav.evaluate.PROTOCOLS``).
@@ -60,7 +63,22 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     )
     eval_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
     score_difficulty: bool = field(
-        default=True, metadata={"help": "SA-DE with the base model if there is no difficulty column."}
+        default=True, metadata={"help": "Score SA-DE before training when the training set has no difficulty column."}
+    )
+    difficulty_model: str | None = field(
+        default=None,
+        metadata={
+            "help": "Model that scores SA-DE (the paper: the base Qwen/Qwen2.5-VL-7B-Instruct for every row); "
+            "None: the model that starts the run."
+        },
+    )
+    sade_protocol: str = field(
+        default="paper",
+        metadata={
+            "help": "SA-DE query: 'paper' (target phrase tokens in the row's prompt) or 'released' (the "
+            "description as the only text, image at half size).",
+            "choices": ["paper", "released"],
+        },
     )
     rescore_every_steps: int | None = field(
         default=None, metadata={"help": "Re-score SA-DE every N steps with the policy."}
@@ -136,13 +154,24 @@ def main(script_args, training_args, model_args):
 
     column = training_args.difficulty_column
     needs_difficulty = training_args.curriculum not in ("none", "uniform") and column not in dataset.column_names
-    if needs_difficulty and script_args.score_difficulty:  # SA-DE once with the base model, as in the paper
+    if needs_difficulty and script_args.score_difficulty:  # SA-DE once, before training
+        scorer, scorer_processor = model, processor
+        if script_args.difficulty_model is not None:  # e.g. the base Qwen2.5-VL-7B for every row, as published
+            scorer, scorer_processor, _ = load_vision_model(
+                dataclasses.replace(model_args, model_name_or_path=script_args.difficulty_model)
+            )
         dataset = score_dataset(
-            DifficultyEstimator(model, processor),
+            DifficultyEstimator(scorer.eval(), scorer_processor),
             dataset,
             difficulty_column=column,
             out_dir=Path(training_args.output_dir) / "difficulty",
+            protocol=script_args.sade_protocol,
         )
+        print(
+            f"SA-DE scored by {script_args.difficulty_model or 'the starting model'} "
+            f"({script_args.sade_protocol} protocol)"
+        )
+        del scorer
     if training_args.curriculum_reward_range == [0.0, 1.0]:
         training_args.curriculum_reward_range = [0.0, float(sum(training_args.reward_weights))]
     callbacks = (

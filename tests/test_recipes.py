@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from factory import text_tokenizer
+from factory import text_tokenizer, tiny_vlm
 from trl import ModelConfig, SFTConfig, TrlParser
 
 from trl_curriculum import CurriculumGRPOConfig
@@ -73,7 +73,8 @@ def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
     assert [h["step"] for h in state["log_history"] if "loss" in h] == [1, 2, 3]
 
 
-def test_grpo_citynav_embedded_default_end_to_end(tmp_path):
+def test_grpo_citynav_embedded_default_end_to_end(tmp_path, vlm_cache):
+    _, _, scorer = tiny_vlm(vlm_cache)  # another model scores SA-DE, with the released script's protocol
     out = run(
         [
             sys.executable,
@@ -88,9 +89,16 @@ def test_grpo_citynav_embedded_default_end_to_end(tmp_path):
             "0",
             "--synth_episodes",
             "30",
+            "--difficulty_model",
+            str(scorer),
+            "--sade_protocol",
+            "released",
         ]
     )
     assert "check that the pipeline works end to end, not that the method does" in out
+    assert f"SA-DE scored by {scorer} (released protocol)" in out
+    progress = (tmp_path / "difficulty" / "difficulty_progress.jsonl").read_text().splitlines()
+    assert {json.loads(line)["target_source"] for line in progress} == {"description"}
     report = tmp_path / "report"
     metrics = json.loads((report / "metrics.json").read_text())
     for split in ("val_seen", "val_unseen"):
@@ -214,6 +222,8 @@ def test_every_config_parses_into_the_right_dataclasses(path):
             assert (script.eval_protocol == "flightgpt") == released and (training.loss_type == "grpo") == released
             if training.curriculum != "uniform":
                 assert training.curriculum_difficulty_scale == ("raw" if released else "rank")
+                assert (script.sade_protocol == "released") == released
+                assert script.difficulty_model == ("Qwen/Qwen2.5-VL-7B-Instruct" if released else None)
             assert (training.learning_rate, training.max_steps, training.num_generations) == (1e-5, 2000, 4)
             assert training.curriculum_sigma == 0.3 and training.curriculum_mu0 == 0.0 and training.beta == 0.04
         else:
@@ -379,3 +389,50 @@ def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
     assert "Loaded the LoRA adapter" in out and (tmp_path / "from-adapter" / "model.safetensors").exists()
     run(grpo + ["--model_name_or_path", str(sft / "merged"), "--output_dir", str(tmp_path / "from-merged")])
     assert (tmp_path / "from-merged" / "model.safetensors").exists()
+
+
+def test_paper_table_dry_run_lists_nine_rows_with_distinct_folders(capsys):
+    sys.path.insert(0, str(RECIPES))
+    import paper_table
+
+    paper_table.main(["--dry-run", "--citynav_root", "/data/citynav"])
+    out = capsys.readouterr().out
+    grpo = [line for line in out.splitlines() if "grpo_citynav.py" in line]
+    folders = {line.split("--output_dir ")[1].split()[0] for line in grpo}
+    assert len(grpo) == 9 and len(folders) == 9 and "# 9 rows" in out
+    assert sum("sft/config_citynav.yaml" in line for line in out.splitlines()) == 1
+    assert all("config_" in line and "_ours" not in line for line in grpo)  # the released setup by default
+    assert sum("--model_name_or_path outputs/paper_table/sft-7B/merged" in line for line in grpo) == 3
+    assert out.count("checkpoint-250 ") == 9  # the SR-vs-step sweep, every 250 steps on Test-Unseen
+
+
+def test_paper_table_runs_end_to_end_on_the_tiny_model(tmp_path):
+    run(
+        [
+            sys.executable,
+            str(RECIPES / "paper_table.py"),
+            "--tiny",
+            "--max_steps",
+            "2",
+            "--eval_every",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        timeout=1800,
+    )
+    table = (tmp_path / "table.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| Qwen2.5-VL")]
+    assert len(rows) == 9 and all(" / -" not in row for row in rows)  # every cell: published / measured
+    assert "| Qwen2.5-VL-7B-SFT + RL (SA-GCS) | 59.68 / " in table
+    for row in paper_table_rows():
+        assert (tmp_path / row / "sweep" / "step-1" / "summary_test_unseen.json").exists()
+        assert (tmp_path / row / "eval" / "summary_val_seen.json").exists()
+    assert (tmp_path / "sr_vs_step.png").stat().st_size > 5000
+
+
+def paper_table_rows():
+    sys.path.insert(0, str(RECIPES))
+    import paper_table
+
+    return [row.folder for row in paper_table.ROWS]

@@ -99,3 +99,31 @@ def test_cli_speaks_trls_flag_spelling_and_shows_the_subcommands_usage(setup, tm
         main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p"), "--no_such_flag", "1"])
     err = capsys.readouterr().err
     assert "usage: trl-curriculum plot" in err and "unrecognized arguments: --no_such_flag 1" in err
+
+
+def test_released_protocol_attends_from_the_description_alone_at_half_size(setup, tmp_path):
+    estimator, dataset, _ = setup
+    seen = []
+    real = estimator.heatmaps
+
+    def recording(prompts, images, targets, descriptions=None):
+        seen.append((list(prompts), [image.size for image in images], list(targets)))
+        return real(prompts, images, targets, descriptions)
+
+    estimator.heatmaps = recording
+    try:
+        scored = score_dataset(estimator, dataset, batch_size=6, protocol="released", out_dir=tmp_path)
+    finally:
+        del estimator.heatmaps
+    prompts, sizes, targets = seen[0]
+    assert prompts == dataset["description"] and targets == [None] * len(dataset)  # the description is the text
+    full = [image.size for image in dataset["image"]]
+    assert sizes == [(w // 2, h // 2) for w, h in full]
+    entries = [json.loads(line) for line in (tmp_path / PROGRESS_FILE).read_text().splitlines()]
+    assert {e["target_source"] for e in entries} == {"description"}
+    values = np.array(scored["difficulty"])
+    assert np.all((values >= 0) & (values <= 1))
+    paper = np.array(score_dataset(estimator, dataset, batch_size=6)["difficulty"])
+    assert not np.allclose(values, paper)  # a different protocol, a different score
+    with pytest.raises(ValueError, match="Unknown SA-DE protocol 'mixed'"):
+        score_dataset(estimator, dataset, protocol="mixed")

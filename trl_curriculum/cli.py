@@ -7,6 +7,7 @@ import sys
 
 from .cli_args import CommandParser, add_command, positive_float, positive_int
 from .difficulty.attention import LAYER_FUSIONS
+from .difficulty.scorer import SADE_PROTOCOLS
 from .scales import DIFFICULTY_SCALES
 from .schedules import SCHEDULES
 
@@ -56,6 +57,7 @@ def _score_sade(args, dataset):
         batch_size=args.batch_size,
         out_dir=args.out,
         overlays_dir=args.overlays,
+        protocol=args.sade_protocol,
     )
 
 
@@ -160,6 +162,13 @@ def parser() -> CommandParser:
     score.add_argument("--last_k", type=positive_int, default=4, help="layers fused by --layer_fusion last_k")
     score.add_argument(
         "--layer", type=int, default=-1, help="the layer of --layer_fusion single (negative: from the end)"
+    )
+    score.add_argument(
+        "--sade_protocol",
+        default="paper",
+        choices=SADE_PROTOCOLS,
+        help="sade: 'paper' (the target phrase's tokens in the row's prompt) or 'released' (the description as the "
+        "only text, the image at half size, as the released script)",
     )
     score.add_argument(
         "--reward_funcs",

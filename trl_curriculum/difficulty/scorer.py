@@ -27,6 +27,7 @@ from .attention import AttentionProbe, VLMAdapter, adapter_for, capture_attentio
 from .soft_iou import soft_iou
 
 PROGRESS_FILE = "difficulty_progress.jsonl"
+SADE_PROTOCOLS = ("paper", "released")
 
 
 @dataclass(frozen=True)
@@ -236,6 +237,18 @@ def overlay(image, heatmap: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return blended
 
 
+def _half(image):
+    """The image at half its width and height (the released SA-DE script's input)."""
+    image = image.convert("RGB")
+    return image.resize((max(1, image.width // 2), max(1, image.height // 2)))
+
+
+def _at_size(heat: Heatmap, image) -> Heatmap:
+    """``heat`` resized to ``image``'s full size (the mask's frame)."""
+    values = np.clip(cv2.resize(heat.values, image.size, interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
+    return Heatmap(values=values, grid=heat.grid, target_tokens=heat.target_tokens, target_source=heat.target_source)
+
+
 def score_dataset(
     estimator: DifficultyEstimator,
     dataset,
@@ -249,13 +262,23 @@ def score_dataset(
     batch_size: int = 4,
     out_dir=None,
     overlays_dir=None,
+    protocol: str = "paper",
     show_progress: bool = True,
 ):
     """Score every row; returns the dataset with ``difficulty_column`` (replacing an existing one).
 
+    ``protocol``: ``paper`` (default) attends from the target phrase's tokens inside the row's own prompt, at the
+    row's image resolution; ``released`` does what the released SA-DE script did: the description alone as the
+    only text, the image at half size, the heatmap resized back to the full image for the Soft-IoU.
+
     With ``out_dir``, progress is appended to ``out_dir/difficulty_progress.jsonl`` per batch and a rerun
     resumes after the rows already scored. Bad columns fail before any scoring, naming what is missing.
     """
+    if protocol not in SADE_PROTOCOLS:
+        raise ValueError(f"Unknown SA-DE protocol {protocol!r}; expected one of {SADE_PROTOCOLS}.")
+    released = protocol == "released"
+    if released:
+        prompt_column, target_column = description_column, None  # the description is the whole text
     needed = [image_column, prompt_column, mask_column] + ([target_column] if target_column else [])
     missing = [c for c in needed if c not in dataset.column_names]
     if missing:
@@ -283,7 +306,10 @@ def score_dataset(
         images = batch[image_column]
         targets = batch[target_column] if target_column else [None] * len(rows)
         descriptions = batch[description_column] if description_column in dataset.column_names else None
-        maps = estimator.heatmaps(batch[prompt_column], images, targets, descriptions)
+        seen = [_half(image) for image in images] if released else images
+        maps = estimator.heatmaps(batch[prompt_column], seen, targets, descriptions)
+        if released:
+            maps = [_at_size(heat, image) for heat, image in zip(maps, images)]
         entries = []
         for row, image, heat, mask_value in zip(rows, images, maps, batch[mask_column]):
             try:

@@ -1,8 +1,7 @@
 # GRPO on CityNav with Qwen2.5-VL-3B-Instruct: the paper's Random baseline (uniform chunks), as the released code ran it (README,
 # "Reproducing the paper"): raw SA-DE scale, LoRA on every language-model linear layer, linear LR
 # decay, per-sequence loss normalisation, the released code's map resolution and prompt, FlightGPT's
-# evaluation protocol. Not yet switchable here (see the README's table): SA-DE is scored by the model
-# that starts the run (the paper: always the base Qwen2.5-VL-7B, description-only text, half resolution).
+# evaluation protocol (uniform draws ignore the difficulty: no SA-DE is scored).
 # The paper's RL hyperparameters: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step;
 # FlightGPT's 4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing, ZeRO-2, beta 0.04,
 # 512 completion tokens, temperature 1.

@@ -1,8 +1,8 @@
 # GRPO on CityNav with Qwen2.5-VL-7B-Instruct: Naive CL (ranked easy to hard), as the released code ran it (README,
 # "Reproducing the paper"): raw SA-DE scale, LoRA on every language-model linear layer, linear LR
 # decay, per-sequence loss normalisation, the released code's map resolution and prompt, FlightGPT's
-# evaluation protocol. Not yet switchable here (see the README's table): SA-DE is scored by the model
-# that starts the run (the paper: always the base Qwen2.5-VL-7B, description-only text, half resolution).
+# evaluation protocol, SA-DE scored as the released script did (the base Qwen2.5-VL-7B for every row, the
+# description as the only text, the image at half size).
 # The paper's RL hyperparameters: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step;
 # FlightGPT's 4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing, ZeRO-2, beta 0.04,
 # 512 completion tokens, temperature 1.
@@ -42,3 +42,5 @@ eval_splits: [val_seen, val_unseen, test_unseen]
 eval_max_new_tokens: 512
 prompt: released                    # the released training data's wording
 eval_protocol: flightgpt            # FlightGPT's released evaluation
+difficulty_model: Qwen/Qwen2.5-VL-7B-Instruct   # SA-DE by the base 7B, for every row (3B and SFT rows too)
+sade_protocol: released             # the description as the only text, the image at half size
