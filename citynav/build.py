@@ -9,8 +9,9 @@ GRPO rows hold what TRL and the rewards need, all pixel values in the rendered i
 - ``episode_id`` (``map:object:desc``), ``map_name``, ``split``, ``tier``, ``description``, ``target_phrase``,
   and ``synth_difficulty`` (the generator's known difficulty) when every episode has one.
 
-SFT rows: ``messages`` (system, user, and an assistant turn with a templated reasoning trace naming the landmark
-box, then the answer) and ``images``.
+SFT rows (``task="sft"``): ``messages`` (system, user, and an assistant turn with a templated reasoning trace
+naming the landmark box, then the answer) and ``images``; ``task="sft_completion"`` splits the same turns into
+``prompt`` and ``completion``, so TRL trains on the answer only.
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ from .geometry import compass_sector, polygon_box, polygon_centroid
 from .prompt import navigation_prompt
 from .render import RenderedMap, render_episode
 
-TASKS = ("grpo", "sft")
+# "sft": one conversation per row (the loss covers every token); "sft_completion": the same turns as a prompt and
+# a completion, so TRL's SFTTrainer puts the loss on the answer only (FlightGPT's SFT)
+TASKS = ("grpo", "sft", "sft_completion")
 COMPASS_WORDS = [
     "east (right)",
     "north-east (upper right)",
@@ -68,14 +71,10 @@ def _grpo_features(with_difficulty: bool) -> Features:
     return Features(features)
 
 
-def _sft_features() -> Features:
-    return Features(
-        {
-            "messages": List({"role": Value("string"), "content": Value("string")}),
-            "images": List(Image()),
-            "episode_id": Value("string"),
-        }
-    )
+def _sft_features(task: str) -> Features:
+    turns = List({"role": Value("string"), "content": Value("string")})
+    text = {"messages": turns} if task == "sft" else {"prompt": turns, "completion": turns}
+    return Features({**text, "images": List(Image()), "episode_id": Value("string")})
 
 
 def target_polygon_m(episode: Episode) -> list[tuple[float, float]]:
@@ -141,11 +140,15 @@ def _rows(
         row = grpo_row(episode, rendered, prompt)
         if "synth_difficulty" in episode.extra:
             row["synth_difficulty"] = float(episode.extra["synth_difficulty"]["score"])
+        answer = [{"role": "assistant", "content": reasoning_trace(episode, row)}] if task != "grpo" else None
         if task == "grpo":
             yield row
+        elif task == "sft":
+            yield {"messages": row["prompt"] + answer, "images": [row["image"]], "episode_id": row["episode_id"]}
         else:
             yield {
-                "messages": row["prompt"] + [{"role": "assistant", "content": reasoning_trace(episode, row)}],
+                "prompt": row["prompt"],
+                "completion": answer,
                 "images": [row["image"]],
                 "episode_id": row["episode_id"],
             }
@@ -185,7 +188,7 @@ def build_dataset(
     for map_name in sorted({e.map_name for e in episodes}):  # shared files: checked before the first row
         data.check_raster(map_name)
     with_difficulty = all("synth_difficulty" in e.extra for e in episodes)
-    features = _grpo_features(with_difficulty) if task == "grpo" else _sft_features()
+    features = _grpo_features(with_difficulty) if task == "grpo" else _sft_features(task)
 
     def rows():
         for row in _rows(data, episodes, task, metres_per_pixel, max_pixels, len(episodes), prompt):

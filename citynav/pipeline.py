@@ -268,7 +268,7 @@ def args_key(args: CityNavDataArguments) -> dict:
 
 
 def training_inputs(script_args: CityNavTrainingArguments, model_args, output_dir: str, task: str):
-    """``(data root, training dataset, model, processor, is_tiny)`` for a ``task`` ("grpo" or "sft") recipe."""
+    """``(data root, training dataset, model, processor, is_tiny)`` for a ``task`` (``citynav.build.TASKS``) recipe."""
     root = data_root(script_args, output_dir)
     dataset = cached_dataset(script_args, root, output_dir, script_args.train_split, task, script_args.train_limit)
     model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)

@@ -29,17 +29,27 @@ class SFTCityNavArguments(CityNavTrainingArguments):
     """Script arguments of the CityNav SFT recipe (plus ``CityNavTrainingArguments``).
 
     Args:
+        sft_loss: ``response`` (FlightGPT: the loss on the answer only, rows as prompt + completion) or
+            ``sequence`` (every token, rows as one conversation).
         merge_adapter: With --use_peft, also write the adapter merged into its base to ``<output_dir>/merged``,
             the model FlightGPT hands to RL (``grpo_citynav.py`` takes either that or the adapter itself).
     """
 
+    sft_loss: str = field(
+        default="response",
+        metadata={
+            "help": "'response': the loss on the answer only (FlightGPT); 'sequence': on every token.",
+            "choices": ["response", "sequence"],
+        },
+    )
     merge_adapter: bool = field(
         default=False, metadata={"help": "With --use_peft, also save the merged model to <output_dir>/merged."}
     )
 
 
 def main(script_args, training_args, model_args):
-    _, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, "sft")
+    task = "sft_completion" if script_args.sft_loss == "response" else "sft"
+    _, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, task)
     if tiny:
         print(PIPELINE_ONLY_NOTE)
     trainer = SFTTrainer(

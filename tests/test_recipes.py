@@ -229,6 +229,7 @@ def test_every_config_parses_into_the_right_dataclasses(path):
         else:
             assert (training.learning_rate, training.num_train_epochs) == (2e-5, 2)
             assert script.lora_scope == "language_model_linear" and script.merge_adapter
+            assert script.sft_loss == "response"
             assert training.per_device_train_batch_size * training.gradient_accumulation_steps * 2 == 16
 
 
@@ -436,3 +437,29 @@ def paper_table_rows():
     import paper_table
 
     return [row.folder for row in paper_table.ROWS]
+
+
+def test_response_only_sft_puts_the_loss_on_the_answer(city_root, vlm_cache, tmp_path):
+    from trl import SFTTrainer
+
+    from citynav.build import build_dataset
+    from citynav.data import CityNav
+
+    model, processor, _ = tiny_vlm(vlm_cache)
+    datasets = {
+        task: build_dataset(CityNav(city_root), "val_seen", task=task, max_pixels=112 * 112, limit=2)
+        for task in ("sft", "sft_completion")
+    }
+    assert datasets["sft_completion"].column_names == ["prompt", "completion", "images", "episode_id"]
+    labelled = {}
+    for task, dataset in datasets.items():
+        config = SFTConfig(
+            output_dir=str(tmp_path / task), use_cpu=True, bf16=False, report_to="none", max_length=None
+        )
+        trainer = SFTTrainer(model=model, args=config, train_dataset=dataset, processing_class=processor)
+        batch = trainer.data_collator([dict(dataset[0])])
+        labelled[task] = int((batch["labels"] != -100).sum())
+        total = int(batch["attention_mask"].sum())
+    answer = len(processor.tokenizer(datasets["sft_completion"][0]["completion"][0]["content"])["input_ids"])
+    assert labelled["sft"] > 3 * labelled["sft_completion"]  # the whole conversation vs the answer
+    assert answer <= labelled["sft_completion"] <= answer + 3 and labelled["sft_completion"] < total / 3

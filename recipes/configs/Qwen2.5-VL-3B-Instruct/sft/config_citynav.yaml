@@ -1,8 +1,8 @@
 # The paper's SFT warm start on CityNav with Qwen2.5-VL-3B-Instruct: batch 16, lr 2e-5, 2 epochs;
 # LoRA r16 as FlightGPT (vision tower frozen), cosine schedule with 10% warm-up.
 # Batch 16 = per_device 2 x gradient_accumulation 4 x 2 GPUs.
-# LoRA on every language-model linear layer and the merged model written for RL, as FlightGPT. Not yet
-# switchable: the loss runs over the whole sequence (FlightGPT: the response only).
+# LoRA on every language-model linear layer, the loss on the answer only, and the merged model written for
+# RL, as FlightGPT.
 # Then GRPO from it: --model_name_or_path <output_dir>/merged (or <output_dir>, the adapter).
 #   accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/sft_citynav.py \
 #       --config recipes/configs/Qwen2.5-VL-3B-Instruct/sft/config_citynav.yaml --citynav_root /data/citynav
@@ -28,5 +28,6 @@ max_length: null
 logging_steps: 10
 save_strategy: epoch
 report_to: tensorboard
+sft_loss: response                  # FlightGPT: the loss on the answer only
 merge_adapter: true                 # FlightGPT merges the SFT adapter before RL: <output_dir>/merged
 max_pixels: 1003520
