@@ -17,7 +17,81 @@ from __future__ import annotations
 import numpy as np
 
 
-class RewardTracker:
+class StepKeyedLog:
+    """Whole chunks' observations, kept by the step they were made at until no draw can need them apart.
+
+    A draw at step t sees the state after every observation made at steps <= t - update_delay_steps
+    (``state_through``), so observations stay in ``pending`` until the run has passed them by the delay, then are
+    folded into the base state. A chunk observed twice (a resumed run regenerating the chunk it stopped in) is
+    ignored the second time. Subclasses say what the state is (``_base`` / ``_set_base``), how one observation
+    changes it (``_apply``, which may change the state it is given and returns the new one) and name an
+    observation's arrays (``ARRAYS``) and the checkpoint's keys (``PREFIX``).
+    """
+
+    ARRAYS: tuple[tuple[str, type], ...] = ()
+    PREFIX = ""
+
+    def __init__(self):
+        self.folded = 0
+        self.pending: list[tuple] = []  # (step, *arrays)
+        self.last_chunk = -1
+
+    def _base(self, copy: bool):
+        raise NotImplementedError
+
+    def _set_base(self, state) -> None:
+        raise NotImplementedError
+
+    def _apply(self, state, *arrays):
+        raise NotImplementedError
+
+    def _record(self, step: int, chunk_key: int, *arrays) -> bool:
+        if chunk_key <= self.last_chunk:
+            return False
+        self.last_chunk = int(chunk_key)
+        self.pending.append((int(step), *(np.asarray(a, dtype=kind) for a, (_, kind) in zip(arrays, self.ARRAYS))))
+        return True
+
+    def state_through(self, step: int):
+        """The state after every observation made at steps <= ``step``."""
+        state = self._base(copy=True)
+        for observed, *arrays in self.pending:
+            if observed <= step:
+                state = self._apply(state, *arrays)
+        return state
+
+    def through_key(self, step: int) -> int:
+        """An id of ``state_through(step)``: how many observations it includes."""
+        return self.folded + sum(1 for entry in self.pending if entry[0] <= step)
+
+    def fold(self, through_step: int) -> None:
+        """Merge observations at steps <= ``through_step`` into the base (no future draw needs them apart)."""
+        keep = []
+        for observed, *arrays in self.pending:
+            if observed <= through_step:
+                self._set_base(self._apply(self._base(copy=False), *arrays))
+                self.folded += 1
+            else:
+                keep.append((observed, *arrays))
+        self.pending = keep
+
+    def _log_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        meta = {"last_chunk": self.last_chunk, "folded": self.folded, "pending_steps": [e[0] for e in self.pending]}
+        arrays = {}
+        for i, (_, *values) in enumerate(self.pending):
+            for (name, _), value in zip(self.ARRAYS, values):
+                arrays[f"{self.PREFIX}_{name}_{i}"] = value
+        return meta, arrays
+
+    def _load_log(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+        self.last_chunk, self.folded = int(meta["last_chunk"]), int(meta["folded"])
+        self.pending = [
+            (int(step), *(np.asarray(arrays[f"{self.PREFIX}_{name}_{i}"], dtype=kind) for name, kind in self.ARRAYS))
+            for i, step in enumerate(meta["pending_steps"])
+        ]
+
+
+class RewardTracker(StepKeyedLog):
     """Per-prompt reward EMA with a step-keyed log.
 
     Args:
@@ -25,81 +99,48 @@ class RewardTracker:
         weight (`float`, defaults to `0.3`): Weight of the newest observation in the EMA, in (0, 1].
     """
 
+    ARRAYS = (("indices", np.int64), ("rewards", np.float64))
+    PREFIX = "tracker"
+
     def __init__(self, num_rows: int, weight: float = 0.3):
         if not 0.0 < weight <= 1.0:
             raise ValueError(f"curriculum_reward_ema must lie in (0, 1], got {weight}.")
+        super().__init__()
         self.weight = float(weight)
         self.base = np.full(num_rows, np.nan)
-        self.folded = 0
-        self.pending: list[tuple[int, np.ndarray, np.ndarray]] = []
-        self.last_chunk = -1
 
     def observe(self, step: int, chunk_key: int, indices, rewards) -> bool:
         """Record one chunk's group rewards at ``step``; False (ignored) when that chunk was already observed
         (a resumed run regenerating the chunk it stopped in)."""
-        if chunk_key <= self.last_chunk:
-            return False
-        self.last_chunk = int(chunk_key)
-        self.pending.append((int(step), np.asarray(indices, dtype=np.int64), np.asarray(rewards, dtype=np.float64)))
-        return True
+        return self._record(step, chunk_key, indices, rewards)
 
-    def _apply(self, ema: np.ndarray, indices: np.ndarray, rewards: np.ndarray) -> None:
+    def _base(self, copy):
+        return self.base.copy() if copy else self.base
+
+    def _set_base(self, state):
+        self.base = state
+
+    def _apply(self, ema: np.ndarray, indices: np.ndarray, rewards: np.ndarray) -> np.ndarray:
         seen = np.isfinite(rewards)
         indices, rewards = indices[seen], rewards[seen]
         fresh = np.isnan(ema[indices])
         ema[indices[fresh]] = rewards[fresh]
         old = indices[~fresh]
         ema[old] = (1.0 - self.weight) * ema[old] + self.weight * rewards[~fresh]
+        return ema
 
     def ema_through(self, step: int) -> np.ndarray:
         """The EMA after every observation made at steps <= ``step`` (NaN: not seen yet)."""
-        ema = self.base.copy()
-        for observed, indices, rewards in self.pending:
-            if observed <= step:
-                self._apply(ema, indices, rewards)
-        return ema
-
-    def through_key(self, step: int) -> int:
-        """An id of ``ema_through(step)``: how many observations it includes."""
-        return self.folded + sum(1 for observed, _, _ in self.pending if observed <= step)
-
-    def fold(self, through_step: int) -> None:
-        """Merge observations at steps <= ``through_step`` into the base (no future draw needs them apart)."""
-        keep = []
-        for entry in self.pending:
-            if entry[0] <= through_step:
-                self._apply(self.base, entry[1], entry[2])
-                self.folded += 1
-            else:
-                keep.append(entry)
-        self.pending = keep
+        return self.state_through(step)
 
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
-        meta = {
-            "weight": self.weight,
-            "last_chunk": self.last_chunk,
-            "folded": self.folded,
-            "pending_steps": [s for s, _, _ in self.pending],
-        }
-        arrays = {"tracker_base": self.base}
-        for i, (_, indices, rewards) in enumerate(self.pending):
-            arrays[f"tracker_indices_{i}"] = indices
-            arrays[f"tracker_rewards_{i}"] = rewards
-        return meta, arrays
+        meta, arrays = self._log_state()
+        return {"weight": self.weight, **meta}, {"tracker_base": self.base, **arrays}
 
     def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
         self.weight = float(meta["weight"])
-        self.last_chunk = int(meta["last_chunk"])
-        self.folded = int(meta["folded"])
         self.base = np.asarray(arrays["tracker_base"], dtype=np.float64)
-        self.pending = [
-            (
-                int(step),
-                np.asarray(arrays[f"tracker_indices_{i}"], dtype=np.int64),
-                np.asarray(arrays[f"tracker_rewards_{i}"], dtype=np.float64),
-            )
-            for i, step in enumerate(meta["pending_steps"])
-        ]
+        self._load_log(meta, arrays)
 
 
 def blend(prior: np.ndarray, ema: np.ndarray, weight: float) -> np.ndarray:
@@ -113,7 +154,7 @@ def normalise_rewards(rewards, reward_range: tuple[float, float]) -> np.ndarray:
     return np.clip((np.asarray(rewards, dtype=np.float64) - low) / (high - low), 0.0, 1.0)
 
 
-class PassRatePosterior:
+class PassRatePosterior(StepKeyedLog):
     """Per-prompt Beta posterior of the pass rate, from the group rewards TRL gathers (no extra rollouts).
 
     Prior: ``Beta(1 + n0 p0, 1 + n0 (1 - p0))`` with ``p0 = 1 - d`` (the prompt's difficulty on the sampler's
@@ -137,6 +178,8 @@ class PassRatePosterior:
     """
 
     PRIOR_LEVELS = 64
+    ARRAYS = (("indices", np.int64), ("wins", np.float64), ("trials", np.float64))
+    PREFIX = "posterior"
 
     def __init__(
         self, num_rows: int, prior_strength: float = 2.0, decay: float = 0.8, success_threshold: float | None = None
@@ -145,15 +188,13 @@ class PassRatePosterior:
             raise ValueError(f"curriculum_prior_strength must be a finite number >= 0, got {prior_strength}.")
         if not 0.0 < decay <= 1.0:
             raise ValueError(f"curriculum_posterior_decay must lie in (0, 1], got {decay}.")
+        super().__init__()
         self.num_rows = int(num_rows)
         self.prior_strength, self.decay = float(prior_strength), float(decay)
         self.success_threshold = success_threshold
         self.rows = np.zeros(0, dtype=np.int64)  # folded evidence: sorted observed rows, successes, failures
         self.successes = np.zeros(0)
         self.failures = np.zeros(0)
-        self.folded = 0
-        self.pending: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.last_chunk = -1
 
     # -- the prior ----------------------------------------------------------------------------------------------
     def prior(self, difficulty: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -177,18 +218,13 @@ class PassRatePosterior:
 
     def observe(self, step: int, chunk_key: int, indices, successes, trials) -> bool:
         """Record one chunk's outcomes at ``step``; False when that chunk was already observed (a resumed run)."""
-        if chunk_key <= self.last_chunk:
-            return False
-        self.last_chunk = int(chunk_key)
-        self.pending.append(
-            (
-                int(step),
-                np.asarray(indices, dtype=np.int64),
-                np.asarray(successes, dtype=np.float64),
-                np.asarray(trials, dtype=np.float64),
-            )
-        )
-        return True
+        return self._record(step, chunk_key, indices, successes, trials)
+
+    def _base(self, copy):
+        return (self.rows, self.successes, self.failures)  # never changed in place: no copy needed
+
+    def _set_base(self, state):
+        self.rows, self.successes, self.failures = state
 
     def _apply(self, evidence, indices, successes, trials):
         """One chunk's outcomes on top of ``evidence``: O(observed rows) copies, no sort (a chunk's prompts are
@@ -215,49 +251,22 @@ class PassRatePosterior:
 
     def evidence_through(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(rows, successes, failures)`` after every observation made at steps <= ``step`` (sparse, sorted)."""
-        evidence = (self.rows, self.successes, self.failures)
-        for observed, indices, successes, trials in self.pending:
-            if observed <= step:
-                evidence = self._apply(evidence, indices, successes, trials)
-        return evidence
-
-    def through_key(self, step: int) -> int:
-        """An id of ``evidence_through(step)``: how many observations it includes."""
-        return self.folded + sum(1 for entry in self.pending if entry[0] <= step)
-
-    def fold(self, through_step: int) -> None:
-        """Merge observations at steps <= ``through_step`` into the base (no future draw needs them apart)."""
-        keep = []
-        for entry in self.pending:
-            if entry[0] <= through_step:
-                self.rows, self.successes, self.failures = self._apply(
-                    (self.rows, self.successes, self.failures), *entry[1:]
-                )
-                self.folded += 1
-            else:
-                keep.append(entry)
-        self.pending = keep
+        return self.state_through(step)
 
     # -- checkpoints --------------------------------------------------------------------------------------------
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
-        meta = {
+        meta, arrays = self._log_state()
+        settings = {
             "prior_strength": self.prior_strength,
             "decay": self.decay,
             "success_threshold": self.success_threshold,
-            "last_chunk": self.last_chunk,
-            "folded": self.folded,
-            "pending_steps": [entry[0] for entry in self.pending],
         }
-        arrays = {
+        evidence = {
             "posterior_rows": self.rows,
             "posterior_successes": self.successes,
             "posterior_failures": self.failures,
         }
-        for i, (_, indices, successes, trials) in enumerate(self.pending):
-            arrays[f"posterior_indices_{i}"] = indices
-            arrays[f"posterior_wins_{i}"] = successes
-            arrays[f"posterior_trials_{i}"] = trials
-        return meta, arrays
+        return {**settings, **meta}, {**evidence, **arrays}
 
     def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
         for key in ("prior_strength", "decay", "success_threshold"):
@@ -266,16 +275,7 @@ class PassRatePosterior:
                     f"The checkpoint's pass-rate posterior has {key}={meta[key]!r} but this run has "
                     f"{getattr(self, key)!r}: resuming would not continue the same curriculum."
                 )
-        self.last_chunk, self.folded = int(meta["last_chunk"]), int(meta["folded"])
         self.rows = np.asarray(arrays["posterior_rows"], dtype=np.int64)
         self.successes = np.asarray(arrays["posterior_successes"], dtype=np.float64)
         self.failures = np.asarray(arrays["posterior_failures"], dtype=np.float64)
-        self.pending = [
-            (
-                int(step),
-                np.asarray(arrays[f"posterior_indices_{i}"], dtype=np.int64),
-                np.asarray(arrays[f"posterior_wins_{i}"], dtype=np.float64),
-                np.asarray(arrays[f"posterior_trials_{i}"], dtype=np.float64),
-            )
-            for i, step in enumerate(meta["pending_steps"])
-        ]
+        self._load_log(meta, arrays)

@@ -11,13 +11,13 @@ batch is appended to ``pass_rate_progress.jsonl`` and a rerun skips the rows alr
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
+
+from .progress import ScoringProgress
 
 PROGRESS_FILE = "pass_rate_progress.jsonl"
 
@@ -121,20 +121,11 @@ def score_pass_rate(
     weights = list(reward_weights) if reward_weights is not None else [1.0] * len(reward_funcs)
     if len(weights) != len(reward_funcs):
         raise ValueError(f"Got {len(weights)} reward weights for {len(reward_funcs)} reward functions.")
-    done: dict[int, float] = {}
-    progress_path = None
-    if out_dir is not None:
-        progress_path = Path(out_dir) / PROGRESS_FILE
-        progress_path.parent.mkdir(parents=True, exist_ok=True)
-        if progress_path.exists():
-            for line in progress_path.read_text().splitlines():
-                if line.strip():
-                    entry = json.loads(line)
-                    done[int(entry["row"])] = float(entry["difficulty"])
-    todo = [i for i in range(len(dataset)) if i not in done]
+    progress = ScoringProgress(out_dir, PROGRESS_FILE)
+    todo = progress.todo(len(dataset))
     bar = tqdm(
         total=len(dataset),
-        initial=len(done),
+        initial=len(progress.done),
         desc="Scoring difficulty (pass rate)",
         unit="row",
         disable=not show_progress,
@@ -165,15 +156,11 @@ def score_pass_rate(
         for row, values, ok in zip(rows, normalised, counted):
             if not ok.any():
                 raise ValueError(f"Row {row}: every reward function returned None for all {num_samples} completions.")
-            done[row] = float(1.0 - values[ok].mean())
-            entries.append({"row": row, "difficulty": done[row], "samples": int(ok.sum())})
-        if progress_path is not None:
-            with open(progress_path, "a", encoding="utf-8") as f:
-                for entry in entries:
-                    f.write(json.dumps(entry) + "\n")
+            entries.append({"row": row, "difficulty": float(1.0 - values[ok].mean()), "samples": int(ok.sum())})
+        progress.record(entries)
         bar.update(len(rows))
     bar.close()
-    values = [done[i] for i in range(len(dataset))]
+    values = progress.values(len(dataset))
     if difficulty_column in dataset.column_names:
         dataset = dataset.remove_columns(difficulty_column)
     return dataset.add_column(difficulty_column, values)

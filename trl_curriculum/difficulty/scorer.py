@@ -13,7 +13,6 @@ already there. Optional PNG overlays (heatmap over the image, target mask outlin
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .attention import AttentionProbe, VLMAdapter, adapter_for, capture_attention, layer_weights
+from .progress import ScoringProgress
 from .soft_iou import soft_iou
 
 PROGRESS_FILE = "difficulty_progress.jsonl"
@@ -285,20 +285,16 @@ def score_dataset(
         raise ValueError(
             f"The dataset has no column(s) {missing} needed for scoring; its columns are {dataset.column_names}."
         )
-    done: dict[int, float] = {}
-    progress_path = None
-    if out_dir is not None:
-        progress_path = Path(out_dir) / PROGRESS_FILE
-        progress_path.parent.mkdir(parents=True, exist_ok=True)
-        if progress_path.exists():
-            for line in progress_path.read_text().splitlines():
-                entry = json.loads(line)
-                done[int(entry["row"])] = float(entry["difficulty"])
+    progress = ScoringProgress(out_dir, PROGRESS_FILE)
     if overlays_dir is not None:
         Path(overlays_dir).mkdir(parents=True, exist_ok=True)
-    todo = [i for i in range(len(dataset)) if i not in done]
+    todo = progress.todo(len(dataset))
     bar = tqdm(
-        total=len(dataset), initial=len(done), desc="Scoring difficulty (SA-DE)", unit="row", disable=not show_progress
+        total=len(dataset),
+        initial=len(progress.done),
+        desc="Scoring difficulty (SA-DE)",
+        unit="row",
+        disable=not show_progress,
     )
     for start in range(0, len(todo), batch_size):
         rows = todo[start : start + batch_size]
@@ -317,7 +313,6 @@ def score_dataset(
             except ValueError as error:
                 raise ValueError(f"Row {row}, column {mask_column!r}: {error}") from None
             value = float(1.0 - soft_iou(heat.values, mask))
-            done[row] = value
             entries.append(
                 {
                     "row": row,
@@ -332,13 +327,10 @@ def score_dataset(
                     str(Path(overlays_dir) / f"row{row:06d}_d{value:.3f}.png"),
                     cv2.cvtColor(picture, cv2.COLOR_RGB2BGR),
                 )
-        if progress_path is not None:
-            with open(progress_path, "a", encoding="utf-8") as f:
-                for entry in entries:
-                    f.write(json.dumps(entry) + "\n")
+        progress.record(entries)
         bar.update(len(rows))
     bar.close()
-    values = [done[i] for i in range(len(dataset))]
+    values = progress.values(len(dataset))
     if difficulty_column in dataset.column_names:
         dataset = dataset.remove_columns(difficulty_column)
     return dataset.add_column(difficulty_column, values)
