@@ -15,7 +15,6 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from .progress import ScoringProgress
 
@@ -122,17 +121,7 @@ def score_pass_rate(
     if len(weights) != len(reward_funcs):
         raise ValueError(f"Got {len(weights)} reward weights for {len(reward_funcs)} reward functions.")
     progress = ScoringProgress(out_dir, PROGRESS_FILE)
-    todo = progress.todo(len(dataset))
-    bar = tqdm(
-        total=len(dataset),
-        initial=len(progress.done),
-        desc="Scoring difficulty (pass rate)",
-        unit="row",
-        disable=not show_progress,
-    )
-    for start in range(0, len(todo), batch_size):
-        rows = todo[start : start + batch_size]
-        batch = dataset.select(rows)
+    for rows, batch in progress.batches(dataset, batch_size, "Scoring difficulty (pass rate)", show_progress):
         prompts = batch[prompt_column]
         texts, ids = sampler(prompts, num_samples, seed=seed + rows[0])
         conversational = not isinstance(prompts[0], str)
@@ -158,8 +147,6 @@ def score_pass_rate(
                 raise ValueError(f"Row {row}: every reward function returned None for all {num_samples} completions.")
             entries.append({"row": row, "difficulty": float(1.0 - values[ok].mean()), "samples": int(ok.sum())})
         progress.record(entries)
-        bar.update(len(rows))
-    bar.close()
     values = progress.values(len(dataset))
     if difficulty_column in dataset.column_names:
         dataset = dataset.remove_columns(difficulty_column)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from tqdm.auto import tqdm
+
 
 class ScoringProgress:
     """``done``: row -> difficulty, from ``out_dir/filename`` when ``out_dir`` is given (else in memory only)."""
@@ -28,8 +30,15 @@ class ScoringProgress:
                     continue  # the torn end of an interrupted write: that row is scored again
                 self.done[int(entry["row"])] = float(entry["difficulty"])
 
-    def todo(self, num_rows: int) -> list[int]:
-        return [i for i in range(num_rows) if i not in self.done]
+    def batches(self, dataset, batch_size: int, desc: str, show_progress: bool = True):
+        """The rows not scored yet, ``batch_size`` at a time, as ``(row indices, dataset.select(rows))``, with a
+        progress bar that starts at the rows already done and advances as each batch comes back."""
+        todo = [i for i in range(len(dataset)) if i not in self.done]
+        with tqdm(total=len(dataset), initial=len(self.done), desc=desc, unit="row", disable=not show_progress) as bar:
+            for start in range(0, len(todo), batch_size):
+                rows = todo[start : start + batch_size]
+                yield rows, dataset.select(rows)
+                bar.update(len(rows))
 
     def record(self, entries: list[dict]) -> None:
         """Keep a finished batch's ``{"row", "difficulty", ...}`` entries (and append them to the file)."""

@@ -20,7 +20,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
 from .attention import AttentionProbe, VLMAdapter, adapter_for, capture_attention, layer_weights
 from .progress import ScoringProgress
@@ -288,17 +287,7 @@ def score_dataset(
     progress = ScoringProgress(out_dir, PROGRESS_FILE)
     if overlays_dir is not None:
         Path(overlays_dir).mkdir(parents=True, exist_ok=True)
-    todo = progress.todo(len(dataset))
-    bar = tqdm(
-        total=len(dataset),
-        initial=len(progress.done),
-        desc="Scoring difficulty (SA-DE)",
-        unit="row",
-        disable=not show_progress,
-    )
-    for start in range(0, len(todo), batch_size):
-        rows = todo[start : start + batch_size]
-        batch = dataset.select(rows)
+    for rows, batch in progress.batches(dataset, batch_size, "Scoring difficulty (SA-DE)", show_progress):
         images = batch[image_column]
         targets = batch[target_column] if target_column else [None] * len(rows)
         descriptions = batch[description_column] if description_column in dataset.column_names else None
@@ -328,8 +317,6 @@ def score_dataset(
                     cv2.cvtColor(picture, cv2.COLOR_RGB2BGR),
                 )
         progress.record(entries)
-        bar.update(len(rows))
-    bar.close()
     values = progress.values(len(dataset))
     if difficulty_column in dataset.column_names:
         dataset = dataset.remove_columns(difficulty_column)
