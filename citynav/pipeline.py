@@ -275,49 +275,18 @@ def training_inputs(script_args: CityNavTrainingArguments, model_args, output_di
     return root, dataset, model, processor, tiny
 
 
-def evaluate_baselines(
-    root: Path,
-    names,
-    splits,
-    out_dir,
-    *,
-    limit=None,
-    queries=2,
-    max_actions=75,
-    max_pixels=1024 * 1024,
-    metres_per_pixel=None,
-    overwrite=False,
-    protocol="strict",
-    prompt="appendix",
-):
-    """The baselines' closed loop on the same splits and episodes as the model's, each in ``out_dir/<name>``."""
-    from .evaluate import BASELINES, evaluate
+def evaluate_baselines(root: Path, names, splits, out_dir, **settings):
+    """The baselines' closed loop on the same splits and episodes as the model's, each in ``out_dir/<name>``;
+    ``settings`` as for ``evaluate_splits``."""
+    from .evaluate import BASELINES
 
-    data = CityNav(root)
     return [
-        evaluate(
-            data,
-            split,
-            BASELINES[name](),
-            queries=queries,
-            actions_per_query=max_actions,
-            limit=limit,
-            max_pixels=max_pixels,
-            metres_per_pixel=metres_per_pixel,
-            out_dir=Path(out_dir) / name,
-            overwrite=overwrite,
-            protocol=protocol,
-            prompt=prompt,
-        )
-        for name in names
-        for split in splits
-        if data.episode_path(split).is_file()
+        e for name in names for e in evaluate_splits(BASELINES[name](), root, splits, Path(out_dir) / name, **settings)
     ]
 
 
 def evaluate_splits(
-    model,
-    processor,
+    policy,
     root: Path,
     splits,
     out_dir,
@@ -325,7 +294,6 @@ def evaluate_splits(
     limit=None,
     queries=2,
     max_actions=75,
-    max_new_tokens=512,
     batch_size=8,
     max_pixels=1024 * 1024,
     metres_per_pixel=None,
@@ -333,11 +301,11 @@ def evaluate_splits(
     protocol="strict",
     prompt="appendix",
 ):
-    """Closed-loop evaluation of a model on each split (skipping splits the data root does not have)."""
-    from .evaluate import HFPolicy, evaluate
+    """Closed-loop evaluation of a policy (a model's ``HFPolicy``, or a baseline) on each split, skipping splits
+    the data root does not have."""
+    from .evaluate import evaluate
 
     data = CityNav(root)
-    policy = HFPolicy(model.eval(), processor, max_new_tokens=max_new_tokens, batch_size=batch_size)
     evaluations = []
     for split in splits:
         if not data.episode_path(split).is_file():

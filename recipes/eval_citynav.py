@@ -14,8 +14,7 @@ from pathlib import Path
 
 from trl import ModelConfig, TrlParser
 
-from citynav.data import CityNav
-from citynav.evaluate import BASELINES, PROTOCOLS, evaluate, refuse_existing_results
+from citynav.evaluate import BASELINES, PROTOCOLS, HFPolicy, refuse_existing_results
 from citynav.pipeline import CityNavDataArguments, data_root, evaluate_splits, load_vision_model
 from citynav.report import PIPELINE_ONLY_NOTE, write_report
 
@@ -61,48 +60,28 @@ def main(args, model_args):
         args.max_new_tokens = PROTOCOLS[args.protocol].max_new_tokens
     note = None
     if args.policy is not None:
-        data = CityNav(root)
         policy = BASELINES[args.policy]()
-        evaluations = [
-            evaluate(
-                data,
-                split,
-                policy,
-                queries=args.queries,
-                actions_per_query=args.max_actions,
-                limit=args.limit,
-                max_pixels=args.max_pixels,
-                metres_per_pixel=args.metres_per_pixel,
-                out_dir=out,
-                overwrite=args.overwrite,
-                protocol=args.protocol,
-                prompt=args.prompt,
-            )
-            for split in args.splits
-            if data.episode_path(split).is_file()
-        ]
         title = f"baseline: {args.policy}"
     else:
         model, processor, tiny = load_vision_model(model_args, args.tiny_max_image_tokens)
         note = PIPELINE_ONLY_NOTE if tiny else None
-        evaluations = evaluate_splits(
-            model,
-            processor,
-            root,
-            args.splits,
-            out,
-            limit=args.limit,
-            queries=args.queries,
-            max_actions=args.max_actions,
-            max_new_tokens=args.max_new_tokens,
-            batch_size=args.batch_size,
-            max_pixels=args.max_pixels,
-            metres_per_pixel=args.metres_per_pixel,
-            overwrite=args.overwrite,
-            protocol=args.protocol,
-            prompt=args.prompt,
-        )
+        policy = HFPolicy(model.eval(), processor, max_new_tokens=args.max_new_tokens, batch_size=args.batch_size)
         title = model_args.model_name_or_path or "tiny default model"
+    evaluations = evaluate_splits(
+        policy,
+        root,
+        args.splits,
+        out,
+        limit=args.limit,
+        queries=args.queries,
+        max_actions=args.max_actions,
+        batch_size=args.batch_size,
+        max_pixels=args.max_pixels,
+        metres_per_pixel=args.metres_per_pixel,
+        overwrite=args.overwrite,
+        protocol=args.protocol,
+        prompt=args.prompt,
+    )
     report = write_report(out / "report", [], evaluations, title=title, note=note)
     print((report / "metrics.md").read_text())
     return evaluations

@@ -22,6 +22,7 @@ from accelerate import PartialState
 from embedded_default import with_embedded_default
 from trl import ModelConfig, TrlParser
 
+from citynav.evaluate import HFPolicy
 from citynav.pipeline import (
     CityNavTrainingArguments,
     evaluate_baselines,
@@ -208,16 +209,20 @@ def main(script_args, training_args, model_args):
                 f"{training_args.output_dir}"
             )
         else:
-            evaluations = evaluate_splits(
-                trainer.accelerator.unwrap_model(trainer.model),
+            policy = HFPolicy(
+                trainer.accelerator.unwrap_model(trainer.model).eval(),
                 processor,
+                max_new_tokens=script_args.eval_max_new_tokens,
+                batch_size=script_args.eval_batch_size,
+            )
+            evaluations = evaluate_splits(
+                policy,
                 root,
                 script_args.eval_splits,
                 Path(training_args.output_dir) / "eval",
                 limit=script_args.eval_limit,
                 queries=script_args.eval_queries,
                 max_actions=script_args.eval_max_actions,
-                max_new_tokens=script_args.eval_max_new_tokens,
                 batch_size=script_args.eval_batch_size,
                 max_pixels=script_args.max_pixels,
                 metres_per_pixel=script_args.metres_per_pixel,
