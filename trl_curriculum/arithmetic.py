@@ -1,8 +1,12 @@
-"""A procedurally generated arithmetic task with a known difficulty, and its exact-answer reward.
+"""A procedurally generated arithmetic task with a known difficulty, and two answer-matching rewards.
 
 The smallest dataset a curriculum can act on: sums and differences whose difficulty grows with the number of
 operands and digits. It is the text recipe's embedded default (no downloads) and shows the shape any
 user dataset needs: a ``prompt``, the columns the reward reads (``answer``), and a ``difficulty`` column.
+
+Rewards: ``answer_match_reward`` reads the first integer (a model trained to answer with the number);
+``last_integer_reward`` reads the last one, for chatty pretrained models that reason before they answer
+("17 + 25 = 42."). Both are binary and linear-time, and never raise.
 """
 
 from __future__ import annotations
@@ -45,3 +49,20 @@ def answer_match_reward(completions, answer, **kwargs) -> list[float]:
         found = _INTEGER.search(completion_text(completion))
         rewards.append(1.0 if found is not None and found.group(0) == str(expected).strip() else 0.0)
     return rewards
+
+
+def last_integer(text: str) -> str | None:
+    """The last integer written in ``text`` (an optional minus sign and ASCII digits), or None."""
+    found = None
+    for found in _INTEGER.finditer(text):
+        pass
+    return None if found is None else found.group(0)
+
+
+def last_integer_reward(completions, answer, **kwargs) -> list[float]:
+    """1.0 when the last integer of the completion equals the row's ``answer`` (free text read as it comes:
+    "48 + 7 = 55." earns 1), else 0.0. Never raises."""
+    return [
+        1.0 if last_integer(completion_text(completion)) == str(expected).strip() else 0.0
+        for completion, expected in zip(completions, answer)
+    ]
