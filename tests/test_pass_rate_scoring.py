@@ -1,15 +1,18 @@
 """Pass-rate difficulty (``trl_curriculum.difficulty.pass_rate``): a column in [0, 1] from the tiny model's own
-samples, resumable after an interruption, and the ``trl-curriculum score --method pass-rate`` command."""
+samples, a row's samples seeded by the row, a resume that continues only the same job, every bad reward or
+progress line named, and the ``trl-curriculum score --method pass-rate`` command whose output TRL's scripts read."""
 
 import json
+import math
 
 import pytest
-from datasets import Dataset
+from datasets import Dataset, load_dataset
 from factory import text_tokenizer
 
 from trl_curriculum.cli import main
-from trl_curriculum.difficulty.pass_rate import HFSampler, score_pass_rate
+from trl_curriculum.difficulty.pass_rate import PROGRESS_FILE, HFSampler, score_pass_rate
 from trl_curriculum.offline import build_causal_lm
+from trl_curriculum.scales import pass_rate_samples
 
 
 def rows(n=10):
@@ -34,32 +37,29 @@ def test_difficulty_is_one_minus_the_mean_reward(sampler):
     assert all(0.0 <= v <= 1.0 and v * 4 == int(v * 4) for v in values)  # quarters: 4 binary samples
 
 
-def test_an_interrupted_scoring_resumes_where_it_stopped(sampler, tmp_path):
-    calls = []
+class Interrupting:
+    """``length_reward`` that raises KeyboardInterrupt at its ``interrupt_at``-th call (the same job either way)."""
 
-    def dies_on_the_third_batch(completions, **kwargs):
-        calls.append(len(completions))
-        if len(calls) == 3:
+    def __init__(self, interrupt_at=None):
+        self.calls, self.interrupt_at = 0, interrupt_at
+
+    def __call__(self, completions, **kwargs):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
             raise KeyboardInterrupt
         return length_reward(completions, **kwargs)
 
+
+def test_an_interrupted_scoring_resumes_where_it_stopped(sampler, tmp_path):
+    settings = dict(num_samples=4, batch_size=3, show_progress=False)
     with pytest.raises(KeyboardInterrupt):
-        score_pass_rate(
-            sampler,
-            rows(),
-            [dies_on_the_third_batch],
-            num_samples=4,
-            batch_size=3,
-            out_dir=tmp_path,
-            show_progress=False,
-        )
-    kept = [json.loads(line) for line in (tmp_path / "pass_rate_progress.jsonl").read_text().splitlines()]
+        score_pass_rate(sampler, rows(), [Interrupting(interrupt_at=3)], out_dir=tmp_path, **settings)
+    kept = [json.loads(line) for line in (tmp_path / "pass_rate_progress.jsonl").read_text().splitlines()[1:]]
     assert [e["row"] for e in kept] == list(range(6))
-    calls.clear()
-    resumed = score_pass_rate(
-        sampler, rows(), [length_reward], num_samples=4, batch_size=3, out_dir=tmp_path, show_progress=False
-    )
-    whole = score_pass_rate(sampler, rows(), [length_reward], num_samples=4, batch_size=3, show_progress=False)
+    resumed_reward = Interrupting()
+    resumed = score_pass_rate(sampler, rows(), [resumed_reward], out_dir=tmp_path, **settings)
+    assert resumed_reward.calls == 2  # rows 6-9 only: two batches of 3
+    whole = score_pass_rate(sampler, rows(), [Interrupting()], **settings)
     assert resumed["difficulty"] == whole["difficulty"]
 
 
@@ -99,6 +99,7 @@ def test_score_command_with_the_pass_rate_method(tmp_path, capsys):
         ]
     )
     assert "Scored 6 rows (pass-rate)" in capsys.readouterr().out
+    assert load_dataset(str(tmp_path / "out" / "data"), split="train")["difficulty"]
     with pytest.raises(SystemExit):
         main(
             [
@@ -114,3 +115,147 @@ def test_score_command_with_the_pass_rate_method(tmp_path, capsys):
             ]
         )
     assert "needs --reward_funcs" in capsys.readouterr().err
+
+
+def test_a_rows_scores_do_not_depend_on_the_batch_it_landed_in(sampler):
+    one = score_pass_rate(sampler, rows(7), [length_reward], num_samples=4, batch_size=1, show_progress=False)
+    four = score_pass_rate(sampler, rows(7), [length_reward], num_samples=4, batch_size=4, show_progress=False)
+    assert one["difficulty"] == four["difficulty"]
+    other_seed = score_pass_rate(sampler, rows(7), [length_reward], num_samples=4, seed=1, show_progress=False)
+    assert other_seed["difficulty"] != one["difficulty"]  # the seed is what decides the samples
+    assert pass_rate_samples(one, "difficulty") == 4  # tagged as a pass rate of 4 samples
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (dict(dataset=rows(10).map(lambda r: {"prompt": r["prompt"] + "!"})), "dataset"),
+        (dict(num_samples=2), "num_samples"),
+        (dict(seed=3), "seed"),
+        (dict(reward_weights=[2.0]), "reward_weights"),
+    ],
+)
+def test_a_resume_of_another_job_is_refused_naming_the_difference(sampler, tmp_path, change, field):
+    score_pass_rate(sampler, rows(10), [length_reward], num_samples=4, out_dir=tmp_path, show_progress=False)
+    dataset = change.pop("dataset", rows(10))
+    settings = {"num_samples": 4, **change}
+    with pytest.raises(ValueError, match=f"another job.*{field}:"):
+        score_pass_rate(sampler, dataset, [length_reward], out_dir=tmp_path, show_progress=False, **settings)
+
+
+@pytest.mark.parametrize(
+    "line, problem",
+    [
+        ('{"difficulty": 0.1}', "'row' must be a row index"),
+        ("null", "expected an object"),
+        ('{"row": 2, "difficulty": 7.5}', "'difficulty' must be a number in \\[0, 1\\]"),
+        ('{"row": 2, "difficulty": -3}', "'difficulty' must be a number in \\[0, 1\\]"),
+        ('{"row": 2, "difficulty": NaN}', "'difficulty' must be a number in \\[0, 1\\]"),
+        ('{"row": 99, "difficulty": 0.5}', "'row' must be a row index in \\[0, 10\\)"),
+        ("{not json", "not JSON"),
+    ],
+)
+def test_a_damaged_progress_line_names_the_file_and_line(sampler, tmp_path, line, problem):
+    score_pass_rate(sampler, rows(2), [length_reward], num_samples=2, out_dir=tmp_path, show_progress=False)
+    path = tmp_path / PROGRESS_FILE
+    header = path.read_text().splitlines()[0]
+    job = json.loads(header)["job"]
+    job["dataset"] = json.loads(header)["job"]["dataset"]
+    # the same job over rows(10), with one damaged line after the header
+    score_pass_rate(sampler, rows(10), [length_reward], num_samples=2, out_dir=tmp_path / "ten", show_progress=False)
+    ten = tmp_path / "ten" / PROGRESS_FILE
+    lines = ten.read_text().splitlines()
+    ten.write_text("\n".join([lines[0], lines[1], line] + lines[2:]) + "\n")
+    with pytest.raises(ValueError, match=f"{PROGRESS_FILE}, line 3: {problem}"):
+        score_pass_rate(sampler, rows(10), [length_reward], num_samples=2, out_dir=tmp_path / "ten")
+
+
+def test_a_torn_last_line_is_cut_off_and_scored_again(sampler, tmp_path):
+    whole = score_pass_rate(sampler, rows(6), [length_reward], num_samples=2, out_dir=tmp_path, show_progress=False)
+    path = tmp_path / PROGRESS_FILE
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:4]) + "\n" + lines[4][:7])  # rows 0-2 whole, row 3 torn mid-write
+    resumed = score_pass_rate(sampler, rows(6), [length_reward], num_samples=2, out_dir=tmp_path, show_progress=False)
+    assert resumed["difficulty"] == whole["difficulty"]
+    entries = [json.loads(line) for line in path.read_text().splitlines()[1:]]  # every line parses: no glued append
+    assert sorted(e["row"] for e in entries) == list(range(6))
+
+
+@pytest.mark.parametrize(
+    "returned, message",
+    [
+        (lambda n: [1.0], "returned 1 rewards for 8 completions"),
+        (lambda n: [0.0] * (n - 1), "returned 7 rewards for 8 completions"),
+        (lambda n: 1.0, "returned float 1.0"),
+        (lambda n: ["yes"] * n, "returned 'yes' for completion 0"),
+    ],
+)
+def test_a_reward_function_of_the_wrong_shape_is_named(sampler, returned, message):
+    def misshapen(completions, **kwargs):
+        return returned(len(completions))
+
+    with pytest.raises(ValueError, match=f"Reward function .*misshapen {message}"):
+        score_pass_rate(sampler, rows(2), [misshapen], num_samples=4, batch_size=2, show_progress=False)
+
+
+def test_non_finite_rewards_count_as_unscored_and_bad_weights_are_refused(sampler):
+    def infinite(completions, **kwargs):
+        return [math.inf] * len(completions)
+
+    with pytest.raises(ValueError, match="Row 0: every reward function returned None"):
+        score_pass_rate(sampler, rows(2), [infinite], num_samples=2, show_progress=False)
+    # beside a finite reward, inf is still "not scored", never a full success: the finite one decides
+    mixed = score_pass_rate(sampler, rows(2), [infinite, length_reward], num_samples=2, show_progress=False)
+    alone = score_pass_rate(sampler, rows(2), [length_reward], num_samples=2, show_progress=False)
+    assert mixed["difficulty"] == alone["difficulty"]
+    for weight in (math.nan, math.inf):
+        with pytest.raises(ValueError, match="reward_weights must be finite"):
+            score_pass_rate(sampler, rows(2), [length_reward], reward_weights=[weight], show_progress=False)
+    with pytest.raises(ValueError, match="no rows"):
+        score_pass_rate(sampler, rows(0), [length_reward], show_progress=False)
+
+
+def _score_argv(model_dir, data, out, *extra):
+    return ["score", "--method", "pass-rate", "--model", str(model_dir), "--dataset", str(data), "--out", str(out)] + [
+        "--reward_funcs",
+        "test_pass_rate_scoring.length_reward",
+        "--num_samples",
+        "2",
+        "--max_new_tokens",
+        "4",
+        *extra,
+    ]
+
+
+@pytest.fixture(scope="module")
+def model_and_data(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("score")
+    tokenizer = text_tokenizer()
+    model_dir = tmp / "model"
+    build_causal_lm(tokenizer).save_pretrained(model_dir)
+    tokenizer.save_pretrained(model_dir)
+    data = tmp / "data.jsonl"
+    data.write_text("\n".join(json.dumps({"prompt": f"item {i} :", "row_id": i}) for i in range(6)))
+    return model_dir, data
+
+
+def test_what_score_writes_is_what_load_dataset_and_trls_dataset_name_read(model_and_data, tmp_path, capsys):
+    model_dir, data = model_and_data
+    main(_score_argv(model_dir, data, tmp_path / "out", "--device", "cpu", "--dtype", "float32", "--seed", "2"))
+    printed = capsys.readouterr().out
+    assert f"--dataset_name {tmp_path / 'out' / 'data'}" in printed
+    scored = load_dataset(str(tmp_path / "out" / "data"), split="train")  # what TRL's --dataset_name does
+    assert scored.column_names == ["prompt", "row_id", "difficulty"] and len(scored) == 6
+    assert pass_rate_samples(scored, "difficulty") == 2  # the tag survives the file: the trainer reads it raw
+    # scoring in place: the output folder is the input (the same rows: the job continues), rewritten whole
+    main(_score_argv(model_dir, tmp_path / "out" / "data", tmp_path / "out", "--seed", "2"))
+    again = load_dataset(str(tmp_path / "out" / "data"), split="train")
+    assert again.column_names == ["prompt", "row_id", "difficulty"] and again["difficulty"] == scored["difficulty"]
+
+
+@pytest.mark.parametrize("flag", [["--layer", "999"], ["--overlays", "ov"], ["--mask_column", "nope"]])
+def test_sade_flags_are_refused_under_pass_rate(model_and_data, tmp_path, capsys, flag):
+    model_dir, data = model_and_data
+    with pytest.raises(SystemExit):
+        main(_score_argv(model_dir, data, tmp_path / "o", *flag))
+    assert f"{flag[0]} only apply to --method sade" in capsys.readouterr().err

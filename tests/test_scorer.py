@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from datasets import load_from_disk
+from datasets import load_dataset
 from factory import citynav_grpo_dataset, tiny_vlm
 
 from trl_curriculum.cli import main
@@ -29,16 +29,44 @@ def test_every_row_gets_a_difficulty_in_unit_range_and_overlays(setup, tmp_path)
 
 def test_resume_skips_rows_already_scored(setup, tmp_path):
     estimator, dataset, _ = setup
-    (tmp_path / PROGRESS_FILE).write_text(
-        "\n".join(json.dumps({"row": i, "difficulty": 0.123}) for i in (0, 1, 2)) + "\n"
-    )
-    scored = score_dataset(estimator, dataset, batch_size=2, out_dir=tmp_path)
-    assert scored["difficulty"][:3] == [0.123] * 3
-    assert all(v != 0.123 for v in scored["difficulty"][3:])
+    real, calls = estimator.heatmaps, []
+
+    def dies_on_the_second_batch(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    estimator.heatmaps = dies_on_the_second_batch
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            score_dataset(estimator, dataset, batch_size=2, out_dir=tmp_path)
+    finally:
+        del estimator.heatmaps
     lines = (tmp_path / PROGRESS_FILE).read_text().splitlines()
-    assert sorted(json.loads(line)["row"] for line in lines) == list(range(len(dataset)))
+    assert "job" in json.loads(lines[0]) and [json.loads(line)["row"] for line in lines[1:]] == [0, 1]
+    kept = [json.loads(line)["difficulty"] for line in lines[1:]]
+    scored = score_dataset(estimator, dataset, batch_size=2, out_dir=tmp_path)
+    assert scored["difficulty"][:2] == kept
+    assert sorted(json.loads(line)["row"] for line in (tmp_path / PROGRESS_FILE).read_text().splitlines()[1:]) == list(
+        range(len(dataset))
+    )
     again = score_dataset(estimator, dataset, out_dir=tmp_path)  # nothing left to do: the same numbers back
     assert again["difficulty"] == scored["difficulty"]
+    np.testing.assert_allclose(scored["difficulty"], score_dataset(estimator, dataset, batch_size=3)["difficulty"])
+    assert scored.features["difficulty"].id == "trl_curriculum.sade"
+
+
+def test_a_resume_of_another_job_is_refused_naming_the_difference(setup, tmp_path):
+    estimator, dataset, _ = setup
+    score_dataset(estimator, dataset.select(range(2)), out_dir=tmp_path)
+    with pytest.raises(ValueError, match="holds the scores of another job.*dataset:"):
+        score_dataset(estimator, dataset.select(range(1, 3)), out_dir=tmp_path)  # other rows, same count
+    other = DifficultyEstimator(estimator.model, estimator.processor, layer_fusion="uniform")
+    with pytest.raises(ValueError, match="layer_fusion: 'linear' there, 'uniform' now"):
+        score_dataset(other, dataset.select(range(2)), out_dir=tmp_path)
+    with pytest.raises(ValueError, match="protocol: 'paper' there, 'released' now"):
+        score_dataset(estimator, dataset.select(range(2)), out_dir=tmp_path, protocol="released")
 
 
 def test_bad_columns_fail_before_scoring(setup):
@@ -73,11 +101,10 @@ def test_score_and_plot_commands(setup, tmp_path, capsys):
             "3",
         ]
     )
-    scored = load_from_disk(str(tmp_path / "scored" / "dataset"))
+    scored = load_dataset(str(tmp_path / "scored" / "data"), split="train")  # what TRL's --dataset_name reads
     assert "difficulty" in scored.column_names and len(list((tmp_path / "ov").glob("*.png"))) == len(dataset)
-    main(
-        ["plot", "--dataset", str(tmp_path / "scored" / "dataset"), "--out", str(tmp_path / "plots"), "--steps", "50"]
-    )
+    assert scored.features["image"] == dataset.features["image"]  # images travel with the rows
+    main(["plot", "--dataset", str(tmp_path / "scored" / "data"), "--out", str(tmp_path / "plots"), "--steps", "50"])
     for name in ("difficulty_distribution.png", "sampling_drift.png"):
         assert (tmp_path / "plots" / name).stat().st_size > 5000
     assert "Scored 6 rows" in capsys.readouterr().out
@@ -106,20 +133,21 @@ def test_released_protocol_attends_from_the_description_alone_at_half_size(setup
     seen = []
     real = estimator.heatmaps
 
-    def recording(prompts, images, targets, descriptions=None):
-        seen.append((list(prompts), [image.size for image in images], list(targets)))
-        return real(prompts, images, targets, descriptions)
+    def recording(prompts, images, targets, descriptions=None, sizes=None):
+        seen.append((list(prompts), [image.size for image in images], list(targets), sizes))
+        return real(prompts, images, targets, descriptions, sizes)
 
     estimator.heatmaps = recording
     try:
         scored = score_dataset(estimator, dataset, batch_size=6, protocol="released", out_dir=tmp_path)
     finally:
         del estimator.heatmaps
-    prompts, sizes, targets = seen[0]
+    prompts, sizes, targets, upsampled_to = seen[0]
     assert prompts == dataset["description"] and targets == [None] * len(dataset)  # the description is the text
     full = [image.size for image in dataset["image"]]
     assert sizes == [(w // 2, h // 2) for w, h in full]
-    entries = [json.loads(line) for line in (tmp_path / PROGRESS_FILE).read_text().splitlines()]
+    assert upsampled_to == full  # the patch grid goes to the mask's frame in one resize, as the released code
+    entries = [json.loads(line) for line in (tmp_path / PROGRESS_FILE).read_text().splitlines()[1:]]
     assert {e["target_source"] for e in entries} == {"description"}
     values = np.array(scored["difficulty"])
     assert np.all((values >= 0) & (values <= 1))

@@ -3,9 +3,12 @@ curriculum flags)."""
 
 from __future__ import annotations
 
+import math
+import os
 import sys
+from pathlib import Path
 
-from .cli_args import CommandParser, add_command, positive_float, positive_int
+from .cli_args import CommandParser, add_command, positive_float, positive_int, unit_float
 from .difficulty.attention import LAYER_FUSIONS
 from .difficulty.scorer import SADE_PROTOCOLS
 from .scales import DIFFICULTY_SCALES
@@ -23,14 +26,81 @@ def _load_dataset(name: str):
     return dataset
 
 
+# Options of one scoring method only: given to the other, they would be silently ignored (refused instead).
+# Their argparse default is None so that "given" can be told from "left at the default" (filled in below).
+SADE_OPTIONS = {
+    "mask_column": "target_polygon_px",
+    "target_column": "target_phrase",
+    "image_column": "image",
+    "overlays": None,
+    "layer_fusion": "linear",
+    "last_k": 4,
+    "layer": -1,
+    "sade_protocol": "paper",
+}
+PASS_RATE_OPTIONS = {
+    "reward_funcs": None,
+    "reward_weights": None,
+    "reward_range": [0.0, 1.0],
+    "num_samples": 8,
+    "max_new_tokens": 256,
+    "temperature": 1.0,
+    "backend": "transformers",
+    "seed": 0,
+}
+SCORED_DATA = "data/train.parquet"
+
+
+def _method_options(args) -> None:
+    """Refuse options of the other method, then fill in this method's defaults."""
+    mine, other = (SADE_OPTIONS, PASS_RATE_OPTIONS) if args.method == "sade" else (PASS_RATE_OPTIONS, SADE_OPTIONS)
+    given = [f"--{name}" for name in other if getattr(args, name) is not None]
+    if given:
+        raise ValueError(
+            f"{', '.join(given)} only apply to --method {'pass-rate' if args.method == 'sade' else 'sade'}."
+        )
+    for name, default in mine.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+
+
+def _device(name: str) -> str:
+    import torch
+
+    if name != "auto":
+        return name
+    if torch.cuda.is_available():
+        return "cuda"
+    if getattr(torch.backends, "mps", None) is not None and torch.backends.mps.is_available():
+        return "mps"
+    return "cpu"
+
+
+def _load_kwargs(args) -> dict:
+    import torch
+
+    dtype = args.dtype if args.dtype == "auto" else getattr(torch, args.dtype)
+    return {"dtype": dtype}
+
+
 def _score(args) -> None:
+    _method_options(args)
     dataset = _load_dataset(args.dataset)
+    if len(dataset) == 0:
+        raise ValueError(f"{args.dataset} has no rows: there is nothing to score.")
     scored = _score_sade(args, dataset) if args.method == "sade" else _score_pass_rate(args, dataset)
-    scored.save_to_disk(f"{args.out}/dataset")
+    target = Path(args.out) / SCORED_DATA
+    target.parent.mkdir(parents=True, exist_ok=True)
+    # Written beside, then renamed: scoring in place (--dataset <out>/data) never sees a half-written file.
+    partial = target.with_name(f".{target.name}.partial-{os.getpid()}")
+    scored.to_parquet(str(partial))
+    os.replace(partial, target)
     values = scored[args.difficulty_column]
     print(
         f"Scored {len(values)} rows ({args.method}): difficulty mean {sum(values) / len(values):.4f}, "
-        f"min {min(values):.4f}, max {max(values):.4f}; saved to {args.out}/dataset"
+        f"min {min(values):.4f}, max {max(values):.4f}; saved to {target}\n"
+        f"Train on it: --dataset_name {target.parent} (TRL's scripts, trl-curriculum grpo), or "
+        f"datasets.load_dataset({str(target.parent)!r}, split='train')"
     )
 
 
@@ -42,7 +112,8 @@ def _score_sade(args, dataset):
     from .difficulty import DifficultyEstimator, score_dataset
 
     processor = AutoProcessor.from_pretrained(args.model)
-    model = AutoModelForImageTextToText.from_pretrained(args.model, dtype="auto").eval()
+    model = AutoModelForImageTextToText.from_pretrained(args.model, **_load_kwargs(args))
+    model = model.to(_device(args.device)).eval()
     estimator = DifficultyEstimator(
         model, processor, layer_fusion=args.layer_fusion, last_k=args.last_k, layer=args.layer
     )
@@ -67,14 +138,29 @@ def _score_pass_rate(args, dataset):
 
     if not args.reward_funcs:
         raise ValueError("--method pass-rate needs --reward_funcs: the rewards that decide what 'passed' means.")
+    if args.reward_weights is not None and not all(math.isfinite(w) for w in args.reward_weights):
+        raise ValueError(f"--reward_weights must be finite numbers, got {args.reward_weights}.")
+    if args.reward_weights is not None and len(args.reward_weights) != len(args.reward_funcs):
+        raise ValueError(
+            f"Got {len(args.reward_weights)} --reward_weights for {len(args.reward_funcs)} --reward_funcs."
+        )
+    low, high = args.reward_range
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ValueError(f"--reward_range must be two finite numbers low < high, got {args.reward_range}.")
     funcs = [reward_function(name) for name in args.reward_funcs]  # named before the model loads
     if args.backend == "vllm":
-        sampler = VLLMSampler(args.model, max_new_tokens=args.max_new_tokens, temperature=args.temperature)
+        sampler = VLLMSampler(
+            args.model,
+            max_new_tokens=args.max_new_tokens,
+            temperature=args.temperature,
+            dtype=args.dtype,
+        )
     else:
         from transformers import AutoModelForCausalLM, AutoTokenizer
 
         tokenizer = AutoTokenizer.from_pretrained(args.model)
-        model = AutoModelForCausalLM.from_pretrained(args.model, dtype="auto").eval()
+        model = AutoModelForCausalLM.from_pretrained(args.model, **_load_kwargs(args))
+        model = model.to(_device(args.device)).eval()
         sampler = HFSampler(model, tokenizer, max_new_tokens=args.max_new_tokens, temperature=args.temperature)
     return score_pass_rate(
         sampler,
@@ -87,16 +173,15 @@ def _score_pass_rate(args, dataset):
         difficulty_column=args.difficulty_column,
         batch_size=args.batch_size,
         out_dir=args.out,
+        seed=args.seed,
     )
 
 
 def _plot(args) -> None:
-    from datasets import load_from_disk
-
     from .plots import plot_difficulty_distribution, plot_sampling_drift, scheduled_mus
     from .scales import scale_difficulties, validate_difficulties
 
-    dataset = load_from_disk(args.dataset)
+    dataset = _load_dataset(args.dataset)
     if args.difficulty_column not in dataset.column_names:
         raise ValueError(
             f"{args.dataset} has no {args.difficulty_column!r} column; its columns are {dataset.column_names}."
@@ -131,82 +216,106 @@ def parser() -> CommandParser:
     score.add_argument(
         "--dataset",
         required=True,
-        help="dataset: a save_to_disk directory, a .json/.jsonl/.csv/.parquet file or a hub id",
+        help="dataset: a save_to_disk or data-file directory, a .json/.jsonl/.csv/.parquet file or a hub id",
     )
     score.add_argument(
-        "--out", required=True, help="output directory: dataset/, difficulty_progress.jsonl (resumable)"
+        "--out",
+        required=True,
+        help=f"output directory: {SCORED_DATA} (what load_dataset and TRL's --dataset_name read: pass "
+        "--dataset_name <out>/data) and the resumable progress file (sade: difficulty_progress.jsonl, pass-rate: "
+        "pass_rate_progress.jsonl); a rerun continues the same job and refuses a different one",
     )
-    score.add_argument(
-        "--mask_column",
-        default="target_polygon_px",
-        help="target region: polygon [[x, y], ...] px or mask (default: %(default)s)",
-    )
-    score.add_argument(
-        "--target_column",
-        default="target_phrase",
-        help="target phrase to find in the prompt ('' = whole instruction; default: %(default)s)",
-    )
-    score.add_argument("--image_column", default="image", help="column holding each row's image (default: image)")
     score.add_argument("--prompt_column", default="prompt", help="column holding each row's prompt (default: prompt)")
     score.add_argument(
         "--difficulty_column", default="difficulty", help="column to write (replaced if present; default: difficulty)"
     )
-    score.add_argument("--overlays", default=None, help="directory for heatmap overlay PNGs")
     score.add_argument("--batch_size", type=positive_int, default=4, help="rows per forward pass (default: 4)")
     score.add_argument(
-        "--layer_fusion",
-        default="linear",
-        choices=LAYER_FUSIONS,
-        help="how decoder layers are combined: linear 1..L (the paper), uniform, last_k, single",
+        "--device",
+        default="auto",
+        help="where the model runs: auto (cuda, else mps, else cpu), cpu, cuda, cuda:1, ...",
     )
-    score.add_argument("--last_k", type=positive_int, default=4, help="layers fused by --layer_fusion last_k")
     score.add_argument(
-        "--layer", type=int, default=-1, help="the layer of --layer_fusion single (negative: from the end)"
+        "--dtype",
+        default="auto",
+        choices=("auto", "float32", "bfloat16", "float16"),
+        help="weights' dtype (auto: the checkpoint's; default: auto)",
+    )
+    sade = "sade only: "
+    score.add_argument(
+        "--mask_column",
+        default=None,
+        help=f"{sade}target region, a polygon [[x, y], ...] px or a mask (default: {SADE_OPTIONS['mask_column']})",
+    )
+    score.add_argument(
+        "--target_column",
+        default=None,
+        help=f"{sade}target phrase to find in the prompt ('' = whole instruction; default: "
+        f"{SADE_OPTIONS['target_column']})",
+    )
+    score.add_argument("--image_column", default=None, help=f"{sade}column holding each row's image (default: image)")
+    score.add_argument("--overlays", default=None, help=f"{sade}directory for heatmap overlay PNGs")
+    score.add_argument(
+        "--layer_fusion",
+        default=None,
+        choices=LAYER_FUSIONS,
+        help=f"{sade}how decoder layers are combined: linear 1..L (the paper; default), uniform, last_k, single",
+    )
+    score.add_argument("--last_k", type=positive_int, default=None, help=f"{sade}layers fused by last_k (default: 4)")
+    score.add_argument(
+        "--layer", type=int, default=None, help=f"{sade}the layer of --layer_fusion single (negative: from the end)"
     )
     score.add_argument(
         "--sade_protocol",
-        default="paper",
+        default=None,
         choices=SADE_PROTOCOLS,
-        help="sade: 'paper' (the target phrase's tokens in the row's prompt) or 'released' (the description as the "
-        "only text, the image at half size, as the released script)",
+        help=f"{sade}'paper' (the target phrase's tokens in the row's prompt; default) or 'released' (the "
+        "description as the only text, the image at half size, as the released script)",
     )
+    rate = "pass-rate only: "
     score.add_argument(
         "--reward_funcs",
         nargs="+",
         default=None,
-        help="pass-rate: reward names `trl grpo` accepts or import paths 'pkg.module.func'",
+        help=f"{rate}reward names `trl grpo` accepts or import paths 'pkg.module.func' (required)",
     )
     score.add_argument(
         "--reward_weights",
         nargs="+",
         type=float,
         default=None,
-        help="pass-rate: one weight per reward function (default: 1 each)",
+        help=f"{rate}one finite weight per reward function (default: 1 each)",
     )
     score.add_argument(
         "--reward_range",
         nargs=2,
         type=float,
-        default=[0.0, 1.0],
-        help="pass-rate: [low, high] of the weighted reward, normalised to [0, 1] (default: 0 1)",
+        default=None,
+        help=f"{rate}[low, high] of the weighted reward, normalised to [0, 1] (default: 0 1)",
     )
     score.add_argument(
-        "--num_samples", type=positive_int, default=8, help="pass-rate: sampled completions per prompt (default: 8)"
+        "--num_samples", type=positive_int, default=None, help=f"{rate}sampled completions per prompt (default: 8)"
     )
     score.add_argument(
-        "--max_new_tokens", type=positive_int, default=256, help="pass-rate: completion budget (default: 256)"
+        "--max_new_tokens", type=positive_int, default=None, help=f"{rate}completion budget (default: 256)"
     )
     score.add_argument(
         "--temperature",
         type=positive_float,
-        default=1.0,
-        help="pass-rate: sampling temperature, as in training (default: 1.0)",
+        default=None,
+        help=f"{rate}sampling temperature, as in training (default: 1.0)",
+    )
+    score.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help=f"{rate}seed of the samples; a row's samples depend on the row and this seed only (default: 0)",
     )
     score.add_argument(
         "--backend",
-        default="transformers",
+        default=None,
         choices=("transformers", "vllm"),
-        help="pass-rate: how completions are generated (vllm: pip install vllm)",
+        help=f"{rate}how completions are generated (default: transformers; vllm: see the README's vLLM section)",
     )
 
     plot = add_command(commands, "plot", _plot, help="difficulty distribution and sampling drift PNGs")
@@ -222,7 +331,9 @@ def parser() -> CommandParser:
     plot.add_argument(
         "--steps", type=positive_int, default=2000, help="optimizer steps of the run drawn (default: 2000)"
     )
-    plot.add_argument("--mu0", type=float, default=0.0, help="Gaussian mean at the first step (default: 0)")
+    plot.add_argument(
+        "--mu0", type=unit_float, default=0.0, help="Gaussian mean at the first step, in [0, 1] (default: 0)"
+    )
     plot.add_argument("--sigma", type=positive_float, default=0.3, help="Gaussian standard deviation (default: 0.3)")
     plot.add_argument("--schedule", default="linear", choices=SCHEDULES, help="how mu moves (default: linear)")
     plot.add_argument(

@@ -7,7 +7,9 @@
 - ``minmax``: ``(d - min) / (max - min)``; a constant column maps to 0.5.
 
 Validation lives here too, so every user of a difficulty column (samplers, callbacks) rejects the same bad
-values with the same message.
+values with the same message, and so does what a column says about itself: ``trl-curriculum score --method
+pass-rate`` tags its column as a pass rate of k samples in the dataset's features (``pass_rate_feature``), and
+a curriculum reads such a column on the raw scale unless told otherwise (``resolve_scale``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,34 @@ from __future__ import annotations
 import numpy as np
 
 DIFFICULTY_SCALES = ("raw", "rank", "minmax")
+PASS_RATE_FEATURE_ID = "trl_curriculum.pass_rate"
+
+
+def pass_rate_feature(num_samples: int) -> str:
+    """The feature id of a pass-rate column estimated from ``num_samples`` samples per row."""
+    return f"{PASS_RATE_FEATURE_ID}:{int(num_samples)}"
+
+
+def pass_rate_samples(dataset, column: str) -> int | None:
+    """Samples per row behind ``column`` when a pass-rate scorer tagged it, else None."""
+    features = getattr(dataset, "features", None) or {}
+    feature_id = getattr(features.get(column), "id", None) if column in features else None
+    if not isinstance(feature_id, str) or not feature_id.startswith(PASS_RATE_FEATURE_ID + ":"):
+        return None
+    try:
+        return max(1, int(feature_id.rpartition(":")[2]))
+    except ValueError:
+        return None
+
+
+def resolve_scale(requested: str | None, pass_rate_column: bool) -> str:
+    """The scale a column is read on: ``requested``, or when None ``raw`` for a tagged pass-rate column (its
+    values are already on [0, 1] and mean something there) and ``rank`` for anything else."""
+    if requested is not None:
+        if requested not in DIFFICULTY_SCALES:
+            raise ValueError(f"Unknown difficulty scale {requested!r}; expected one of {DIFFICULTY_SCALES}.")
+        return requested
+    return "raw" if pass_rate_column else "rank"
 
 
 def validate_difficulties(values, column: str = "difficulty", scale: str = "raw") -> np.ndarray:

@@ -22,10 +22,11 @@ import numpy as np
 import torch
 
 from .attention import AttentionProbe, VLMAdapter, adapter_for, capture_attention, layer_weights
-from .progress import ScoringProgress
+from .progress import ScoringProgress, dataset_fingerprint, with_difficulty
 from .soft_iou import soft_iou
 
 PROGRESS_FILE = "difficulty_progress.jsonl"
+SADE_FEATURE_ID = "trl_curriculum.sade"  # what made the column, in its features (see progress.with_difficulty)
 SADE_PROTOCOLS = ("paper", "released")
 
 
@@ -112,6 +113,15 @@ class DifficultyEstimator:
         self.tokenizer = getattr(processor, "tokenizer", processor)
         layer_weights(self.adapter.text_config(model).num_hidden_layers, layer_fusion, last_k, layer)  # validate now
 
+    def identity(self) -> dict:
+        """What decides the heatmaps, for the resume check."""
+        return {
+            "model": str(getattr(self.model, "name_or_path", "") or type(self.model).__name__),
+            "layer_fusion": self.layer_fusion,
+            "last_k": self.last_k,
+            "layer": self.layer,
+        }
+
     def _inputs(self, messages_batch, images, targets, descriptions=None, device=None):
         texts = [
             self.processor.apply_chat_template(m, add_generation_prompt=True, tokenize=False) for m in messages_batch
@@ -161,9 +171,10 @@ class DifficultyEstimator:
         return inputs, probe, grids, queries, sources
 
     @torch.no_grad()
-    def heatmaps(self, prompts, images, targets, descriptions=None) -> list[Heatmap]:
+    def heatmaps(self, prompts, images, targets, descriptions=None, sizes=None) -> list[Heatmap]:
         """Heatmaps of a batch of rows: prompts (str or messages), PIL images, target phrases (or None), and
-        optionally the descriptions to fall back on when a phrase is not in the prompt."""
+        optionally the descriptions to fall back on when a phrase is not in the prompt, and the ``(width,
+        height)`` each heatmap is upsampled to (default: its image's size)."""
         messages = [as_messages(p) for p in prompts]
         images = [img.convert("RGB") if hasattr(img, "convert") else img for img in images]
         device = next(self.model.parameters()).device
@@ -179,15 +190,14 @@ class DifficultyEstimator:
         weights = layer_weights(stacked.shape[0], self.layer_fusion, self.last_k, self.layer)
         fused = np.tensordot(weights, stacked, axes=1)  # (B, N)
         out = []
-        for i, (grid, image) in enumerate(zip(grids, images)):
+        sizes = sizes or [
+            image.size if hasattr(image, "size") and not isinstance(image, np.ndarray) else image.shape[1::-1]
+            for image in images
+        ]
+        for i, (grid, (width, height)) in enumerate(zip(grids, sizes)):
             cells = fused[i, : grid[0] * grid[1]].reshape(grid)
             low, high = cells.min(), cells.max()
             cells = (cells - low) / (high - low) if high > low else np.zeros_like(cells)
-            width, height = (
-                image.size
-                if hasattr(image, "size") and not isinstance(image, np.ndarray)
-                else (image.shape[1], image.shape[0])
-            )
             values = np.clip(cv2.resize(cells, (width, height), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
             out.append(Heatmap(values=values, grid=grid, target_tokens=len(queries[i]), target_source=sources[i]))
         return out
@@ -242,12 +252,6 @@ def _half(image):
     return image.resize((max(1, image.width // 2), max(1, image.height // 2)))
 
 
-def _at_size(heat: Heatmap, image) -> Heatmap:
-    """``heat`` resized to ``image``'s full size (the mask's frame)."""
-    values = np.clip(cv2.resize(heat.values, image.size, interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
-    return Heatmap(values=values, grid=heat.grid, target_tokens=heat.target_tokens, target_source=heat.target_source)
-
-
 def score_dataset(
     estimator: DifficultyEstimator,
     dataset,
@@ -284,7 +288,21 @@ def score_dataset(
         raise ValueError(
             f"The dataset has no column(s) {missing} needed for scoring; its columns are {dataset.column_names}."
         )
-    progress = ScoringProgress(out_dir, PROGRESS_FILE)
+    if len(dataset) == 0:
+        raise ValueError("The dataset has no rows: there is nothing to score.")
+    # what decides the scores, compared on every resume (a pass over the data: only when there is a file)
+    job = (
+        None
+        if out_dir is None
+        else {
+            "method": "sade",
+            "dataset": dataset_fingerprint(dataset, exclude=(difficulty_column,)),
+            **estimator.identity(),
+            "protocol": protocol,
+            "columns": [image_column, prompt_column, target_column, mask_column, description_column],
+        }
+    )
+    progress = ScoringProgress(out_dir, PROGRESS_FILE, len(dataset), job)
     if overlays_dir is not None:
         Path(overlays_dir).mkdir(parents=True, exist_ok=True)
     for rows, batch in progress.batches(dataset, batch_size, "Scoring difficulty (SA-DE)", show_progress):
@@ -292,9 +310,9 @@ def score_dataset(
         targets = batch[target_column] if target_column else [None] * len(rows)
         descriptions = batch[description_column] if description_column in dataset.column_names else None
         seen = [_half(image) for image in images] if released else images
-        maps = estimator.heatmaps(batch[prompt_column], seen, targets, descriptions)
-        if released:
-            maps = [_at_size(heat, image) for heat, image in zip(maps, images)]
+        # released: the half-size image's patch grid is upsampled straight to the full mask frame (one resize)
+        full = [image.size for image in images] if released else None
+        maps = estimator.heatmaps(batch[prompt_column], seen, targets, descriptions, full)
         entries = []
         for row, image, heat, mask_value in zip(rows, images, maps, batch[mask_column]):
             try:
@@ -317,7 +335,4 @@ def score_dataset(
                     cv2.cvtColor(picture, cv2.COLOR_RGB2BGR),
                 )
         progress.record(entries)
-    values = progress.values(len(dataset))
-    if difficulty_column in dataset.column_names:
-        dataset = dataset.remove_columns(difficulty_column)
-    return dataset.add_column(difficulty_column, values)
+    return with_difficulty(dataset, difficulty_column, progress.values(), SADE_FEATURE_ID)
