@@ -14,10 +14,11 @@ from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 
 import trl_curriculum.samplers as samplers
 from trl_curriculum.layout import ChunkLayout
-from trl_curriculum.online import PassRatePosterior
+from trl_curriculum.online import PassRatePosterior, spread_probability
 from trl_curriculum.samplers import LearnabilitySampler, ThompsonSampler
 
 HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE.parent / "benchmarks"))
 
 
 def layout(rows, prompts=1):
@@ -72,8 +73,44 @@ def _frequencies(draw_sampler, draws):
     return counts / draws
 
 
+def test_spread_probability_by_hand():
+    # Beta(1, 1), G = 4: E[p^4] = 1/5, so P(spread) = 1 - 2/5; Jeffreys: E[p^4] = (1/2)(3/2)(5/2)(7/2) / 4!
+    assert spread_probability(1.0, 1.0, 4) == pytest.approx(0.6)
+    assert spread_probability(0.5, 0.5, 4) == pytest.approx(1 - 2 * 6.5625 / 24)
+    assert spread_probability(0.5, 0.5, 1) == pytest.approx(0.0)  # one completion never has a spread
+    assert spread_probability(1e6, 1.0, 8) < 1e-4  # all but certainly solved: no spread
+
+
+def test_a_flat_or_absent_column_adds_no_pseudo_observations():
+    posterior = PassRatePosterior(4, prior_strength=2.0)
+    for difficulty in (None, np.full(4, 0.3)):
+        alpha, beta = posterior.prior(difficulty)
+        assert alpha.tolist() == [0.5] * 4 and beta.tolist() == [0.5] * 4  # Jeffreys' alone
+    alpha, beta = posterior.prior(np.array([0.0, 0.25, 0.75, 1.0]))  # informative: n0 observations at 1 - d
+    assert alpha.tolist() == [2.5, 2.0, 1.0, 0.5] and beta.tolist() == [0.5, 1.0, 2.0, 2.5]
+
+
+def test_four_solved_outcomes_move_a_prompt_well_below_an_unseen_one():
+    # the rule before weighted p(1 - p) of the Beta(2, 2)-plus-evidence mean: 0.19 (4 of 4 solved) vs 0.25 unseen
+    draw = sampler(LearnabilitySampler, 3, np.full(3, 0.5), floor=0.01)
+    draw.posterior.observe(0, 0, [0, 1], [4.0, 2.0], [4.0, 4.0])  # row 0 solved 4 of 4, row 1 2 of 4, row 2 unseen
+    weight = draw.weight(*draw.full_alpha_beta(10**6))
+    assert weight[0] < 0.35 * weight[2] and weight[1] > 3 * weight[2]  # before: 0.77x and 1.3x
+
+
+def test_learnability_trains_the_sometimes_solved_third_like_thompson():
+    # the issue's simulated pool (never / always / sometimes solved, flat column), short: 4 seeds
+    bench = pytest.importorskip("learnability_selection")
+    means = {}
+    for name in ("uniform", "learnability (now)", "thompson", "learnability (before: p(1-p) of the mean)"):
+        means[name] = np.mean([bench.simulate(bench.arms(seed)[name], seed, "flat")[0] for seed in range(4)])
+    assert means["learnability (now)"] >= 1.5 * means["uniform"]
+    assert means["learnability (now)"] >= 0.9 * means["thompson"]
+    assert means["learnability (before: p(1-p) of the mean)"] < 1.5 * means["uniform"]  # what this replaced
+
+
 @pytest.mark.parametrize("path", ["full pass", "sparse"])
-def test_learnability_draws_match_p_times_one_minus_p_plus_floor(monkeypatch, path):
+def test_learnability_draws_match_the_spread_probability_weights(monkeypatch, path):
     if path == "sparse":
         monkeypatch.setattr(samplers, "_FULL_PASS_ROWS", 0)
     difficulty = np.repeat([0.0, 0.25, 0.5, 0.75, 1.0], 8)  # p0 = 1, .75, .5, .25, 0
@@ -81,8 +118,7 @@ def test_learnability_draws_match_p_times_one_minus_p_plus_floor(monkeypatch, pa
     # a few observed rows (the sparse path draws them from their posterior, the rest from the prior)
     draw.posterior.observe(0, 0, [0, 9, 17], [0.0, 400.0, 1000.0], [1000.0, 800.0, 1000.0])
     alpha, beta = draw.full_alpha_beta(10**6)
-    p = alpha / (alpha + beta)
-    expected = p * (1 - p) + 0.01
+    expected = spread_probability(alpha, beta, 4) ** 3 + 0.01
     expected /= expected.sum()
     n = 20000
     got = _frequencies(draw, n)
@@ -101,6 +137,28 @@ def test_thompson_picks_prompts_near_the_target(monkeypatch, path):
     p0 = 1 - difficulty[picked]
     assert abs(p0.mean() - 0.5) < 0.02 and np.mean(np.abs(p0 - 0.5) <= 0.125) > 0.8
     assert len(set(draw.chunk_draw(0, 0).indices.tolist())) == 8  # distinct
+
+
+def test_thompsons_thinned_observed_rows_are_drawn_as_often_as_by_a_full_pass(monkeypatch):
+    # many observed rows with varied posteriors, and large prior groups near the target: a narrow window, so the
+    # sparse path thins the observed rows (flag, propose, accept) instead of sampling each one
+    rng = np.random.default_rng(3)
+    difficulty = np.repeat([0.2, 0.5, 0.8], 400)
+    observed = rng.choice(difficulty.size, 300, replace=False)
+    wins = rng.integers(0, 9, observed.size).astype(float)
+    frequencies = []
+    for rows in (1 << 30, 0):
+        monkeypatch.setattr(samplers, "_FULL_PASS_ROWS", rows)
+        draw = sampler(ThompsonSampler, difficulty.size, difficulty, prompts=4, strength=4.0, target=0.5)
+        draw.posterior.observe(0, 0, observed, wins, np.full(observed.size, 8.0))
+        picked = np.concatenate([draw.chunk_draw(0, c).indices for c in range(4000)])
+        counts = np.bincount(picked, minlength=difficulty.size)
+        by_outcome = [counts[observed[wins == w]].sum() / picked.size for w in range(9)]
+        frequencies.append((np.isin(picked, observed).mean(), by_outcome))
+    (dense_share, dense_by), (sparse_share, sparse_by) = frequencies
+    assert 0.05 < dense_share < 0.95  # both kinds of rows compete
+    assert abs(dense_share - sparse_share) < 0.02
+    np.testing.assert_allclose(dense_by, sparse_by, atol=0.015)
 
 
 def test_thompsons_two_paths_draw_the_same_distribution(monkeypatch):
@@ -192,7 +250,11 @@ def test_two_processes_keep_identical_posteriors_and_draws(tmp_path, curriculum)
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        ({"curriculum_prior_strength": -1.0}, "curriculum_prior_strength must be a finite number >= 0"),
+        ({"curriculum_prior_strength": -1.0}, r"curriculum_prior_strength must be a finite number in \[0, 1e6\]"),
+        ({"curriculum_prior_strength": 1e308}, r"curriculum_prior_strength must be a finite number in \[0, 1e6\]"),
+        ({"curriculum_learnability_sharpness": 0.0}, "curriculum_learnability_sharpness must be a finite number > 0"),
+        ({"curriculum_success_threshold": 5.0}, r"outside \(low, high\].*every completion would count as failed"),
+        ({"curriculum_success_threshold": -5.0}, r"outside \(low, high\].*every completion would count as solved"),
         ({"curriculum_posterior_decay": 0.0}, r"curriculum_posterior_decay must be a finite number in \(0, 1\]"),
         ({"curriculum_learnability_floor": 0.0}, "curriculum_learnability_floor must be a finite number > 0"),
         ({"curriculum_target_pass_rate": 1.0}, r"curriculum_target_pass_rate must be a finite number in \(0, 1\)"),
@@ -204,10 +266,107 @@ def test_bad_settings_are_refused_before_the_first_step(tmp_path, overrides, mes
         grpo_config(tmp_path, curriculum="thompson", **overrides)
 
 
-def test_no_difficulty_column_gives_a_flat_prior(tmp_path):
-    trainer = grpo_trainer(
-        tmp_path, dataset=text_dataset(20).remove_columns("difficulty"), curriculum="thompson", max_steps=2
-    )
+def test_no_difficulty_column_gives_jeffreys_prior_and_a_misspelled_one_is_an_error(tmp_path):
+    no_column = text_dataset(20).remove_columns("difficulty")
+    trainer = grpo_trainer(tmp_path, dataset=no_column, curriculum="thompson", max_steps=2, difficulty_column="none")
     trainer.train()
-    alpha, beta = trainer.curriculum_sampler.posterior.prior(None)
-    assert np.all(alpha == 1) and np.all(beta == 1)
+    alpha, beta = trainer.curriculum_sampler.prior_index(0).alpha0, trainer.curriculum_sampler.prior_index(0).beta0
+    assert np.all(alpha == 0.5) and np.all(beta == 0.5)
+    for curriculum in ("thompson", "learnability", "uniform", "gaussian"):  # unless told there is none: an error
+        with pytest.raises(ValueError, match="no 'dificulty' column"):
+            grpo_trainer(tmp_path, curriculum=curriculum, difficulty_column="dificulty")
+    with pytest.raises(ValueError, match="draws by difficulty, but difficulty_column is none"):
+        grpo_trainer(tmp_path, curriculum="gaussian", difficulty_column="none")
+
+
+def test_a_pass_rate_column_is_read_raw_and_counts_as_its_samples(tmp_path, caplog):
+    from trl_curriculum.difficulty.progress import with_difficulty
+    from trl_curriculum.scales import pass_rate_feature
+
+    values = [1.0] * 14 + [0.5] * 4 + [0.0] * 2  # most never solved: the rank scale would squash them together
+    dataset = with_difficulty(text_dataset(20), "difficulty", values, pass_rate_feature(8))
+    trainer = grpo_trainer(tmp_path, dataset=dataset, curriculum="thompson", max_steps=1)
+    sampler = trainer.curriculum_sampler
+    assert sampler.difficulty_scale == "raw" and sampler.posterior.prior_strength == 8.0
+    alpha, beta = sampler.prior_index(0).alpha0, sampler.prior_index(0).beta0
+    assert alpha[0] == 0.5 and beta[0] == 8.5  # never solved in 8 samples: Jeffreys + 8 failures
+    gaussian = grpo_trainer(tmp_path, dataset=dataset, curriculum="gaussian", max_steps=1)
+    assert gaussian.curriculum_sampler.difficulty_scale == "raw"
+    with caplog.at_level("WARNING"):
+        ranked = grpo_trainer(
+            tmp_path, dataset=dataset, curriculum="gaussian", max_steps=1, curriculum_difficulty_scale="rank"
+        )
+    assert ranked.curriculum_sampler.difficulty_scale == "rank" and "is a pass rate" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING"):
+        grpo_trainer(tmp_path, curriculum="thompson", max_steps=1)  # an untagged column on the rank scale
+    assert "curriculum_difficulty_scale raw" in caplog.text
+
+
+@pytest.mark.parametrize(
+    "curriculum, setting, value",
+    [
+        ("thompson", "curriculum_target_pass_rate", 0.3),
+        ("learnability", "curriculum_learnability_floor", 0.05),
+        ("learnability", "curriculum_learnability_sharpness", 1.0),
+        ("thompson", "curriculum_reward_range", [0.0, 2.0]),
+        ("gaussian", "curriculum_sigma", 0.2),
+        ("gaussian", "curriculum_mu0", 0.1),
+        ("gaussian", "curriculum_schedule", "cosine"),
+    ],
+)
+def test_resume_refuses_every_changed_setting_naming_both_values(tmp_path, curriculum, setting, value):
+    settings = dict(curriculum=curriculum, max_steps=2, save_strategy="steps", save_steps=2)
+    grpo_trainer(tmp_path / "a", dataset=text_dataset(12), **settings).train()
+    changed = grpo_trainer(tmp_path / "b", dataset=text_dataset(12), **{**settings, "max_steps": 4, setting: value})
+    with pytest.raises(ValueError, match="has .*=.* but this run has"):
+        changed.train(resume_from_checkpoint=str(tmp_path / "a" / "checkpoint-2"))
+
+
+def _damage(checkpoint, field=None, value=None, json_edit=None):
+    path = checkpoint / "curriculum_state.npz"
+    with np.load(path) as stored:
+        arrays = {name: stored[name] for name in stored.files}
+    if field is not None:
+        arrays[field] = value(arrays[field])
+    np.savez(path, **arrays)
+    if json_edit is not None:
+        meta = json.loads((checkpoint / "curriculum_state.json").read_text())
+        json_edit(meta)
+        (checkpoint / "curriculum_state.json").write_text(json.dumps(meta))
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (
+            dict(field="posterior_indices_0", value=lambda a: np.where(np.arange(a.size) == 0, -1, a)),
+            "posterior_indices_0",
+        ),
+        (dict(field="posterior_wins_0", value=lambda a: np.full_like(a, np.nan)), "posterior_wins_0"),
+        (dict(field="timeline_0", value=lambda a: np.full_like(a, np.nan)), "timeline_0"),
+        (dict(json_edit=lambda m: m["posterior"].update(last_chunk=99)), "last_chunk"),
+        (dict(json_edit=lambda m: m["posterior"].pop("folded")), "'folded' is missing"),
+    ],
+)
+def test_a_damaged_checkpoint_state_names_the_file_and_field(tmp_path, damage, message):
+    settings = dict(curriculum="thompson", max_steps=3, save_strategy="steps", save_steps=3)
+    grpo_trainer(tmp_path / "a", dataset=text_dataset(12), **settings).train()
+    checkpoint = tmp_path / "a" / "checkpoint-3"
+    _damage(checkpoint, **damage)
+    resumed = grpo_trainer(tmp_path / "b", dataset=text_dataset(12), **{**settings, "max_steps": 6})
+    with pytest.raises(
+        ValueError, match=f"checkpoint-3 \\(curriculum_state.json / curriculum_state.npz\\): .*{message}"
+    ):
+        resumed.train(resume_from_checkpoint=str(checkpoint))
+
+
+@pytest.mark.parametrize("name", ["curriculum_state.json", "curriculum_state.npz"])
+def test_a_torn_checkpoint_file_is_named(tmp_path, name):
+    settings = dict(curriculum="learnability", max_steps=2, save_strategy="steps", save_steps=2)
+    grpo_trainer(tmp_path / "a", dataset=text_dataset(12), **settings).train()
+    path = tmp_path / "a" / "checkpoint-2" / name
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    resumed = grpo_trainer(tmp_path / "b", dataset=text_dataset(12), **{**settings, "max_steps": 4})
+    with pytest.raises(ValueError, match=f"{name} cannot be read"):
+        resumed.train(resume_from_checkpoint=str(tmp_path / "a" / "checkpoint-2"))

@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from . import checkpoint_fields as fields
+
 
 class AdaptiveMu:
     """The Gaussian mean as a function of observed batch rewards, with a step-keyed history.
@@ -76,9 +78,18 @@ class AdaptiveMu:
 
     def load_state_dict(self, state: dict) -> None:
         for key in ("mu0", "eta", "alpha", "target"):
-            if float(state[key]) != getattr(self, key):
+            if fields.number(state, key) != getattr(self, key):
                 raise ValueError(
                     f"The checkpoint's adaptive curriculum has {key}={state[key]} but this run has "
                     f"{getattr(self, key)}."
                 )
-        self.history = [(int(s), float(m)) for s, m in state["history"]]
+        history = fields.field(state, "history")
+        if not isinstance(history, list):
+            raise ValueError(f"field 'history' must be a list of [step, mu], got {history!r}")
+        loaded = []
+        for entry in history:
+            if not isinstance(entry, (list, tuple)) or len(entry) != 2:
+                raise ValueError(f"field 'history' holds {entry!r}, not [step, mu]")
+            pair = {"step": entry[0], "mu": entry[1]}
+            loaded.append((fields.integer(pair, "step", 0), fields.number(pair, "mu", 0.0, 1.0)))
+        self.history = loaded

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import checkpoint_fields as fields
+
 
 class StepKeyedLog:
     """Whole chunks' observations, kept by the step they were made at until no draw can need them apart.
@@ -30,6 +32,7 @@ class StepKeyedLog:
 
     ARRAYS: tuple[tuple[str, type], ...] = ()
     PREFIX = ""
+    NAN_OK = False  # may an observation's values be NaN (a group every reward function returned None for)?
 
     def __init__(self):
         self.folded = 0
@@ -83,12 +86,30 @@ class StepKeyedLog:
                 arrays[f"{self.PREFIX}_{name}_{i}"] = value
         return meta, arrays
 
-    def _load_log(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
-        self.last_chunk, self.folded = int(meta["last_chunk"]), int(meta["folded"])
-        self.pending = [
-            (int(step), *(np.asarray(arrays[f"{self.PREFIX}_{name}_{i}"], dtype=kind) for name, kind in self.ARRAYS))
-            for i, step in enumerate(meta["pending_steps"])
-        ]
+    def _load_log(self, meta: dict, arrays: dict[str, np.ndarray], num_rows: int, last_chunk_max: int) -> None:
+        """Restore the log; its observations must name rows of the dataset, hold finite values and come from
+        chunks the run had generated (``last_chunk_max``: the last chunk of the steps the checkpoint completed)."""
+        last_chunk = fields.integer(meta, "last_chunk", -1, last_chunk_max)
+        folded = fields.integer(meta, "folded", 0)
+        steps = fields.field(meta, "pending_steps")
+        if not isinstance(steps, list):
+            raise ValueError(f"field 'pending_steps' must be a list, got {steps!r}")
+        pending = []
+        for i, step in enumerate(steps):
+            step = fields.integer({"pending_steps": step}, "pending_steps", 0)
+            values = [
+                self._checked(arrays, f"{self.PREFIX}_{name}_{i}", name, kind, num_rows) for name, kind in self.ARRAYS
+            ]
+            if len({v.size for v in values}) != 1:
+                raise ValueError(f"observation {i}'s arrays differ in length")
+            pending.append((step, *values))
+        self.last_chunk, self.folded, self.pending = last_chunk, folded, pending
+
+    def _checked(self, arrays, key: str, name: str, kind, num_rows: int) -> np.ndarray:
+        """One stored array, checked by what it holds: row indices, or finite non-negative values."""
+        if name == "indices":
+            return fields.array(arrays, key, kind, low=0, high=num_rows - 1)
+        return fields.array(arrays, key, kind, low=0.0, nan_ok=self.NAN_OK)
 
 
 class RewardTracker(StepKeyedLog):
@@ -101,6 +122,7 @@ class RewardTracker(StepKeyedLog):
 
     ARRAYS = (("indices", np.int64), ("rewards", np.float64))
     PREFIX = "tracker"
+    NAN_OK = True
 
     def __init__(self, num_rows: int, weight: float = 0.3):
         if not 0.0 < weight <= 1.0:
@@ -137,10 +159,16 @@ class RewardTracker(StepKeyedLog):
         meta, arrays = self._log_state()
         return {"weight": self.weight, **meta}, {"tracker_base": self.base, **arrays}
 
-    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
-        self.weight = float(meta["weight"])
-        self.base = np.asarray(arrays["tracker_base"], dtype=np.float64)
-        self._load_log(meta, arrays)
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray], last_chunk_max: int) -> None:
+        weight = fields.number(meta, "weight", 0.0, 1.0)
+        if weight != self.weight:
+            raise ValueError(
+                f"The checkpoint's reward tracker has curriculum_reward_ema={weight} but this run has {self.weight}: "
+                "resuming would not continue the same curriculum."
+            )
+        base = fields.array(arrays, "tracker_base", np.float64, low=0.0, high=1.0, size=self.base.size, nan_ok=True)
+        self._load_log(meta, arrays, self.base.size, last_chunk_max)
+        self.base = base
 
 
 def blend(prior: np.ndarray, ema: np.ndarray, weight: float) -> np.ndarray:
@@ -154,17 +182,40 @@ def normalise_rewards(rewards, reward_range: tuple[float, float]) -> np.ndarray:
     return np.clip((np.asarray(rewards, dtype=np.float64) - low) / (high - low), 0.0, 1.0)
 
 
+# The base prior of every pass rate: Jeffreys' Beta(1/2, 1/2), the uninformative prior of a Bernoulli rate. It
+# adds one pseudo-observation in all, so a prompt's first real outcomes decide where its posterior lies.
+JEFFREYS = 0.5
+
+
+def spread_probability(alpha, beta, group_size: int) -> np.ndarray:
+    """``P(a group of G completions has both a success and a failure)`` for ``p ~ Beta(alpha, beta)``:
+    ``1 - E[p^G] - E[(1 - p)^G]``, with ``E[p^G] = prod_{j < G} (alpha + j) / (alpha + beta + j)``.
+
+    GRPO learns nothing from a group whose rewards are all equal; this is the posterior probability that a
+    prompt's next group is not such a group (for binary rewards; a proxy for fractional ones)."""
+    alpha, beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
+    all_pass, all_fail = np.ones_like(alpha), np.ones_like(alpha)
+    for j in range(int(group_size)):
+        total = alpha + beta + j
+        all_pass *= (alpha + j) / total
+        all_fail *= (beta + j) / total
+    return np.clip(1.0 - all_pass - all_fail, 0.0, 1.0)
+
+
 class PassRatePosterior(StepKeyedLog):
     """Per-prompt Beta posterior of the pass rate, from the group rewards TRL gathers (no extra rollouts).
 
-    Prior: ``Beta(1 + n0 p0, 1 + n0 (1 - p0))`` with ``p0 = 1 - d`` (the prompt's difficulty on the sampler's
-    [0, 1] axis, rounded to ``1 / PRIOR_LEVELS``) and ``n0 = prior_strength`` pseudo-observations; flat
-    ``Beta(1, 1)`` without a difficulty. Evidence: each completion of an observed group adds a success and a
-    failure of weights ``r`` and ``1 - r``, with ``r`` the completion's normalised reward (the default: it needs no
-    threshold and is exactly the pass/fail count for a binary reward) or ``r = 1[reward >= threshold]`` when a
-    ``success_threshold`` is set (partial-credit rewards, where "solved" means a score). A prompt's earlier
-    evidence is multiplied by ``decay`` each time it is observed again (MoPPS's forgetting): the model moves,
-    so old outcomes count less.
+    Prior: ``Beta(1/2 + n0 p0, 1/2 + n0 (1 - p0))``: Jeffreys' prior plus ``n0 = prior_strength``
+    pseudo-observations at ``p0 = 1 - d`` (the prompt's difficulty on the sampler's [0, 1] axis, rounded to
+    ``1 / PRIOR_LEVELS``). A pass-rate column estimated from k samples is worth ``n0 = k`` (the trainer's
+    default for a column ``trl-curriculum score --method pass-rate`` wrote). Without a difficulty column, or
+    with one whose values are all equal (it tells prompts apart by nothing), the prior is Jeffreys' alone:
+    pseudo-observations at p0 = 0.5 that no data supports would outweigh a prompt's first real outcomes.
+    Evidence: each completion of an observed group adds a success and a failure of weights ``r`` and ``1 - r``,
+    with ``r`` the completion's normalised reward (the default: it needs no threshold and is exactly the
+    pass/fail count for a binary reward) or ``r = 1[reward >= threshold]`` when a ``success_threshold`` is set
+    (partial-credit rewards, where "solved" means a score). A prompt's earlier evidence is multiplied by
+    ``decay`` each time it is observed again (MoPPS's forgetting): the model moves, so old outcomes count less.
 
     Evidence is kept for observed rows only (sorted sparse arrays), so every operation costs O(observed rows),
     not O(dataset). Observations are logged by step like ``RewardTracker``'s, for the delayed updates.
@@ -184,8 +235,8 @@ class PassRatePosterior(StepKeyedLog):
     def __init__(
         self, num_rows: int, prior_strength: float = 2.0, decay: float = 0.8, success_threshold: float | None = None
     ):
-        if not 0.0 <= prior_strength < float("inf"):
-            raise ValueError(f"curriculum_prior_strength must be a finite number >= 0, got {prior_strength}.")
+        if not 0.0 <= prior_strength <= 1e6:
+            raise ValueError(f"curriculum_prior_strength must be a number in [0, 1e6], got {prior_strength}.")
         if not 0.0 < decay <= 1.0:
             raise ValueError(f"curriculum_posterior_decay must lie in (0, 1], got {decay}.")
         super().__init__()
@@ -198,12 +249,15 @@ class PassRatePosterior(StepKeyedLog):
 
     # -- the prior ----------------------------------------------------------------------------------------------
     def prior(self, difficulty: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """``(alpha0, beta0)`` per row from difficulties on [0, 1] (None: flat)."""
+        """``(alpha0, beta0)`` per row from difficulties on [0, 1] (None, or all equal: Jeffreys' alone)."""
+        flat = np.full(self.num_rows, JEFFREYS)
         if difficulty is None:
-            ones = np.ones(self.num_rows)
-            return ones, ones.copy()
-        p0 = np.round((1.0 - np.asarray(difficulty, dtype=np.float64)) * self.PRIOR_LEVELS) / self.PRIOR_LEVELS
-        return 1.0 + self.prior_strength * p0, 1.0 + self.prior_strength * (1.0 - p0)
+            return flat, flat.copy()
+        d = np.asarray(difficulty, dtype=np.float64)
+        if d.size == 0 or d.min() == d.max():
+            return flat, flat.copy()
+        p0 = np.round((1.0 - d) * self.PRIOR_LEVELS) / self.PRIOR_LEVELS
+        return JEFFREYS + self.prior_strength * p0, JEFFREYS + self.prior_strength * (1.0 - p0)
 
     # -- evidence -----------------------------------------------------------------------------------------------
     def outcomes(self, normalised: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -268,14 +322,17 @@ class PassRatePosterior(StepKeyedLog):
         }
         return {**settings, **meta}, {**evidence, **arrays}
 
-    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray], last_chunk_max: int) -> None:
         for key in ("prior_strength", "decay", "success_threshold"):
-            if meta[key] != getattr(self, key):
+            if fields.field(meta, key) != getattr(self, key):
                 raise ValueError(
                     f"The checkpoint's pass-rate posterior has {key}={meta[key]!r} but this run has "
                     f"{getattr(self, key)!r}: resuming would not continue the same curriculum."
                 )
-        self.rows = np.asarray(arrays["posterior_rows"], dtype=np.int64)
-        self.successes = np.asarray(arrays["posterior_successes"], dtype=np.float64)
-        self.failures = np.asarray(arrays["posterior_failures"], dtype=np.float64)
-        self._load_log(meta, arrays)
+        rows = fields.array(arrays, "posterior_rows", np.int64, low=0, high=self.num_rows - 1)
+        if rows.size and not (np.diff(rows) > 0).all():
+            raise ValueError("array 'posterior_rows' must hold distinct rows in increasing order")
+        successes = fields.array(arrays, "posterior_successes", np.float64, low=0.0, size=rows.size)
+        failures = fields.array(arrays, "posterior_failures", np.float64, low=0.0, size=rows.size)
+        self._load_log(meta, arrays, self.num_rows, last_chunk_max)
+        self.rows, self.successes, self.failures = rows, successes, failures

@@ -31,7 +31,7 @@ from torch.utils.data import Sampler
 
 from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
-from .online import PassRatePosterior, RewardTracker, blend
+from .online import PassRatePosterior, RewardTracker, blend, spread_probability
 from .scales import scale_difficulties, validate_difficulties
 from .schedules import gaussian_log_weights, mu_at_step
 from .timeline import DifficultyTimeline
@@ -329,10 +329,10 @@ class CurriculumSampler(Sampler[int]):
         return {}
 
     # -- checkpoints --------------------------------------------------------------------------------------------
-    def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
-        """``(json-able metadata, arrays)``: everything a resumed run needs to continue the same stream."""
-        timeline_meta, arrays = self.timeline.state_dict()
-        meta = {
+    def settings(self) -> dict:
+        """Every setting that decides the stream: a resume compares each with the checkpoint's (subclasses add
+        theirs)."""
+        return {
             "strategy": self.strategy,
             "seed": self.seed,
             "difficulty_scale": self.difficulty_scale,
@@ -345,35 +345,40 @@ class CurriculumSampler(Sampler[int]):
                 "repeat_count": self.layout.repeat_count,
                 "gradient_accumulation_steps": self.layout.gradient_accumulation_steps,
             },
-            "timeline": timeline_meta,
         }
+
+    def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """``(json-able metadata, arrays)``: everything a resumed run needs to continue the same stream."""
+        timeline_meta, arrays = self.timeline.state_dict()
+        meta = {**self.settings(), "timeline": timeline_meta}
         if self.tracker is not None:
             meta["tracker"], tracker_arrays = self.tracker.state_dict()
             arrays.update(tracker_arrays)
         return meta, arrays
 
-    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
-        """Restore from ``state_dict``; refuses a state saved for a different stream."""
-        mine, _ = self.state_dict()
-        for key in (
-            "strategy",
-            "seed",
-            "difficulty_scale",
-            "num_rows",
-            "update_delay_steps",
-            "online_weight",
-            "layout",
-        ):
-            if key in meta and meta[key] != mine[key]:
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray], completed_steps: int | None = None) -> None:
+        """Restore from ``state_dict``; refuses a state saved for a different stream (naming the setting and
+        both values) and a damaged one (naming the field). ``completed_steps``: the optimizer steps the
+        checkpoint completed, which bounds the chunks it can have observed."""
+        for key, mine in self.settings().items():
+            if key in meta and meta[key] != mine:
                 raise ValueError(
-                    f"The checkpoint's curriculum state has {key}={meta[key]!r} but this run has {mine[key]!r}: "
-                    "resuming would not continue the same stream. Resume with the original settings and dataset."
+                    f"The checkpoint's curriculum state has {key}={meta[key]!r} but this run has {mine!r}: resuming "
+                    "would not continue the same stream. Resume with the original settings and dataset."
                 )
-        self.timeline.load_state_dict(meta["timeline"], arrays)
-        if self.tracker is not None and "tracker" in meta:
-            self.tracker.load_state_dict(meta["tracker"], arrays)
+        if self.tracker is not None and "tracker" not in meta:
+            raise ValueError("The checkpoint's curriculum state has no reward tracker, which this run keeps.")
+        self.timeline.load_state_dict(meta["timeline"], arrays, self.layout.num_rows)
+        if self.tracker is not None:
+            self.tracker.load_state_dict(meta["tracker"], arrays, self.last_chunk_through(completed_steps))
         self._draws.clear()
         self._indexes.clear()
+
+    def last_chunk_through(self, completed_steps: int | None) -> int:
+        """The last chunk of the stream generated within ``completed_steps`` optimizer steps (unbounded: None)."""
+        if completed_steps is None:
+            return 2**62
+        return self.layout.chunks_in_run(completed_steps) - 1
 
 
 class UniformSampler(CurriculumSampler):
@@ -422,10 +427,14 @@ class GaussianCurriculumSampler(CurriculumSampler):
         sorted_difficulty = self.index_at(step, SortedDifficulty)
         return sorted_difficulty.draw(mu, self.sigma, self.layout.prompts_per_chunk, rng), mu
 
-    def state_dict(self):
-        meta, arrays = super().state_dict()
-        meta.update(mu0=self.mu0, sigma=self.sigma, schedule=self.schedule)
-        return meta, arrays
+    def settings(self):
+        return {
+            **super().settings(),
+            "mu0": self.mu0,
+            "sigma": self.sigma,
+            "schedule": self.schedule,
+            "power": self.power,
+        }
 
 
 class AdaptiveCurriculumSampler(GaussianCurriculumSampler):
@@ -453,8 +462,8 @@ class AdaptiveCurriculumSampler(GaussianCurriculumSampler):
         meta["controller"] = self.controller.state_dict()
         return meta, arrays
 
-    def load_state_dict(self, meta, arrays):
-        super().load_state_dict(meta, arrays)
+    def load_state_dict(self, meta, arrays, completed_steps=None):
+        super().load_state_dict(meta, arrays, completed_steps)
         self.controller.load_state_dict(meta["controller"])
 
 
@@ -491,15 +500,18 @@ _THOMPSON_GRID = 4096
 @dataclass(frozen=True)
 class PriorIndex:
     """The pass-rate prior of every row and what the draws precompute from it, built once per difficulty
-    version: ``alpha0`` / ``beta0``, learnability weights and their cumulative sums, and the rows grouped by
-    prior (few groups: priors come from ``PassRatePosterior.PRIOR_LEVELS`` levels)."""
+    version: ``alpha0`` / ``beta0``, the curriculum's weights under the prior and their cumulative sums (None
+    for a curriculum without weights), and the rows grouped by prior (few groups: priors come from
+    ``PassRatePosterior.PRIOR_LEVELS`` levels)."""
 
     alpha0: np.ndarray
     beta0: np.ndarray
-    weight0: np.ndarray
-    cumulative0: np.ndarray
+    weight0: np.ndarray | None
+    cumulative0: np.ndarray | None
     group_of_row: np.ndarray
-    group_rows: tuple[np.ndarray, ...]
+    group_members: np.ndarray  # every row, grouped: group g is group_members[group_starts[g]:][:group_sizes[g]]
+    group_starts: np.ndarray
+    group_sizes: np.ndarray
     group_prior: np.ndarray  # (groups, 2)
 
 
@@ -528,14 +540,15 @@ class PassRateSampler(CurriculumSampler):
     def prior_index(self, step: int) -> PriorIndex:
         def prior(values: np.ndarray | None) -> PriorIndex:
             alpha0, beta0 = self.posterior.prior(values)
-            mean0, _ = _beta_moments(alpha0, beta0)
-            weight0 = self.learnability_weight(mean0)
+            weight0 = self.weight(alpha0, beta0)
             pairs, group_of_row = np.unique(np.stack([alpha0, beta0], axis=1), axis=0, return_inverse=True)
             group_of_row = group_of_row.reshape(-1)
             order = np.argsort(group_of_row, kind="stable")
             bounds = np.searchsorted(group_of_row[order], np.arange(len(pairs) + 1))
-            groups = tuple(order[bounds[g] : bounds[g + 1]] for g in range(len(pairs)))
-            return PriorIndex(alpha0, beta0, weight0, np.cumsum(weight0), group_of_row, groups, pairs)
+            cumulative0 = None if weight0 is None else np.cumsum(weight0)
+            return PriorIndex(
+                alpha0, beta0, weight0, cumulative0, group_of_row, order, bounds[:-1], np.diff(bounds), pairs
+            )
 
         if not self.has_difficulty:
             cached = self._indexes.get(("flat-prior",))
@@ -545,8 +558,9 @@ class PassRateSampler(CurriculumSampler):
             return cached
         return self.index_at(step, prior)
 
-    def learnability_weight(self, pass_rate: np.ndarray) -> np.ndarray:
-        return pass_rate * (1.0 - pass_rate)
+    def weight(self, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray | None:
+        """A row's draw weight from its posterior ``Beta(alpha, beta)``, for curricula that draw by weight."""
+        return None
 
     def posterior_at(self, step: int) -> tuple[PriorIndex, np.ndarray, np.ndarray, np.ndarray]:
         """``(prior, observed rows, their alpha, their beta)`` in force at ``step`` (sparse, sorted rows)."""
@@ -585,41 +599,54 @@ class PassRateSampler(CurriculumSampler):
         arrays.update(posterior_arrays)
         return meta, arrays
 
-    def load_state_dict(self, meta, arrays):
-        super().load_state_dict(meta, arrays)
-        self.posterior.load_state_dict(meta["posterior"], arrays)
+    def load_state_dict(self, meta, arrays, completed_steps=None):
+        super().load_state_dict(meta, arrays, completed_steps)
+        self.posterior.load_state_dict(meta["posterior"], arrays, self.last_chunk_through(completed_steps))
         self._posterior_cache = self._curves_cache = None
 
 
 class LearnabilitySampler(PassRateSampler):
-    """``curriculum="learnability"``: each chunk without replacement with ``P_i ∝ p_i (1 - p_i) + floor``, p_i
-    the posterior mean pass rate: GRPO's signal from a prompt scales with p (1 - p) (a group solved always or
-    never has zero reward spread), and the floor keeps every prompt reachable.
+    """``curriculum="learnability"``: each chunk without replacement with ``P_i ∝ s_i^sharpness + floor``, s_i
+    the posterior probability that prompt i's next group of G completions has reward spread
+    (``online.spread_probability``: ``1 - E[p^G] - E[(1 - p)^G]``). GRPO learns only from groups whose rewards
+    differ; a prompt solved always or never gives none, and s_i says how likely it is to give one, with the
+    posterior's uncertainty in it (an unseen prompt is worth exploring, one solved 4 of 4 times much less).
+    The sharpness (3 by default) lets a few real outcomes move a prompt far from the unseen ones: on a pool of
+    never / always / sometimes solved prompts it trains the sometimes-solved third about as often as Thompson
+    sampling does (``benchmarks/learnability_selection.py``), where P ∝ p (1 - p) of the posterior mean barely
+    moved off uniform. The floor keeps every prompt reachable.
 
     The draw is exact sequential sampling without replacement. Large datasets never pay a pass over every row:
     unobserved rows keep their prior weight, drawn from the prior's cumulative sums by rejection (a row that
     was observed or already drawn is redrawn), observed rows from their current weights.
 
     Args:
-        floor (`float`, defaults to `0.01`): The weight floor (> 0), against p (1 - p) <= 0.25.
+        floor (`float`, defaults to `0.01`): The weight floor (> 0), against weights in [0, 1].
+        sharpness (`float`, defaults to `3.0`): The exponent of the spread probability (> 0; 1: the probability
+            itself).
         Other arguments: see ``PassRateSampler``.
     """
 
     strategy = "learnability"
 
-    def __init__(self, layout, difficulty=None, *, floor: float = 0.01, **kwargs):
+    def __init__(self, layout, difficulty=None, *, floor: float = 0.01, sharpness: float = 3.0, **kwargs):
         if not 0.0 < floor < math.inf:
             raise ValueError(f"curriculum_learnability_floor must be a finite number > 0, got {floor}.")
-        self.floor = float(floor)
+        if not 0.0 < sharpness < math.inf:
+            raise ValueError(f"curriculum_learnability_sharpness must be a finite number > 0, got {sharpness}.")
+        self.floor, self.sharpness = float(floor), float(sharpness)
         super().__init__(layout, difficulty, **kwargs)
 
-    def learnability_weight(self, pass_rate):
-        return pass_rate * (1.0 - pass_rate) + self.floor
+    def weight(self, alpha, beta):
+        return spread_probability(alpha, beta, self.layout.num_generations) ** self.sharpness + self.floor
+
+    def settings(self):
+        return {**super().settings(), "floor": self.floor, "sharpness": self.sharpness}
 
     def draw(self, global_chunk, step, total_steps, rng):
         prior, rows, alpha, beta = self.posterior_at(step)
         k = self.layout.prompts_per_chunk
-        weight = self.learnability_weight(_beta_moments(alpha, beta)[0])
+        weight = self.weight(alpha, beta)
         if self._dense(rows.size):
             full = prior.weight0.copy()
             full[rows] = weight
@@ -629,25 +656,30 @@ class LearnabilitySampler(PassRateSampler):
         return self._sparse_draw(prior, rows, weight, k, rng), None
 
     def _sparse_draw(self, prior: PriorIndex, rows: np.ndarray, weight: np.ndarray, k: int, rng) -> np.ndarray:
-        observed_weight = weight.copy()
-        prior_mass = prior.cumulative0[-1] - prior.weight0[rows].sum()
+        """Sequential sampling without replacement from observed rows (their weights) and unobserved ones (their
+        prior weights): one cumulative sum each, a drawn or observed row redrawn (rejection; k is small)."""
+        observed_cumulative = np.cumsum(weight)
+        observed_total = float(observed_cumulative[-1]) if rows.size else 0.0
+        observed_left = observed_total
+        prior_left = prior.cumulative0[-1] - prior.weight0[rows].sum()
         picked: list[int] = []
         taken: set[int] = set()
         while len(picked) < k:
-            observed_mass = observed_weight.sum()
-            if rng.random() * (prior_mass + observed_mass) < observed_mass:
-                position = int(np.searchsorted(np.cumsum(observed_weight), rng.random() * observed_mass, "right"))
-                position = min(position, rows.size - 1)
-                row = int(rows[position])
-                observed_weight[position] = 0.0
+            if rng.random() * (prior_left + observed_left) < observed_left:
+                while True:
+                    position = int(np.searchsorted(observed_cumulative, rng.random() * observed_total, "right"))
+                    row = int(rows[min(position, rows.size - 1)])
+                    if row not in taken:
+                        break
+                observed_left -= float(weight[min(position, rows.size - 1)])
             else:
-                while True:  # a prior-weighted row that is neither observed nor drawn: rejection
+                while True:  # a prior-weighted row that is neither observed nor drawn
                     row = int(np.searchsorted(prior.cumulative0, rng.random() * prior.cumulative0[-1], "right"))
                     row = min(row, prior.cumulative0.size - 1)
                     at = int(np.searchsorted(rows, row))
                     if row not in taken and not (at < rows.size and rows[at] == row):
                         break
-                prior_mass -= prior.weight0[row]
+                prior_left -= prior.weight0[row]
             taken.add(row)
             picked.append(row)
         return np.asarray(picked, dtype=np.int64)
@@ -657,10 +689,16 @@ class ThompsonSampler(PassRateSampler):
     """``curriculum="thompson"`` (MoPPS-style): per chunk, ``theta_i ~ Beta(alpha_i, beta_i)`` from the chunk's own
     generator, then the k prompts whose theta lies nearest ``target`` (default 0.5, where p (1 - p) peaks).
 
-    Large datasets never sample every row: rows sharing a prior are exchangeable, so the k nearest thetas of a
+    Large datasets never sample every row. Rows sharing a prior are exchangeable, so the k nearest thetas of a
     group of n unobserved rows are drawn as order statistics (the k smallest of n uniforms, mapped through the
     inverse CDF of |theta - target|, tabulated on a grid of ``_THOMPSON_GRID`` points once per prior) and put
-    on k random rows of the group; observed rows are sampled one by one.
+    on k random rows of the group. Their k-th smallest distance r bounds the chunk: an observed row can only
+    enter it with |theta - target| < r, which with many rows is a narrow window. Each observed row is thinned
+    against the window exactly: flagged with probability ``width * M`` (M an upper bound of its Beta density
+    over the window: the density at the target, with Stirling's lower bound of log B, raised by the mean value
+    theorem over the window), then a uniform proposal in the window accepted with probability ``density / M``:
+    the accepted rows and their thetas are distributed exactly as the rows whose Thompson sample falls in the
+    window. Only the few flagged rows cost more than a few vector operations.
 
     Args:
         target (`float`, defaults to `0.5`): The pass rate aimed at, in (0, 1).
@@ -684,61 +722,152 @@ class ThompsonSampler(PassRateSampler):
             distance = np.abs(rng.beta(full_alpha, full_beta) - self.target)
             top = np.argpartition(distance, k - 1)[:k]
             return top[np.argsort(distance[top], kind="stable")], None
-        candidates = [(np.abs(rng.beta(alpha, beta) - self.target), rows)]
-        observed_per_group = np.bincount(prior.group_of_row[rows], minlength=len(prior.group_rows))
+        grouped, row_ids = self._grouped_nearest(step, prior, rows, k, rng)
+        reach = float(np.partition(grouped, k - 1)[k - 1]) if grouped.size >= k else math.inf
+        near, near_rows = self._observed_within(step, rows, alpha, beta, reach, rng)
+        distance = np.concatenate([grouped, near])
+        candidates = np.concatenate([row_ids, near_rows])
+        top = np.argpartition(distance, k - 1)[:k]
+        return candidates[top[np.argsort(distance[top], kind="stable")]], None
+
+    def _grouped_nearest(self, step, prior: PriorIndex, rows, k: int, rng) -> tuple[np.ndarray, np.ndarray]:
+        """``(|theta - target|, row)`` of the k nearest unobserved rows of every prior group, all groups at once:
+        order statistics of each group's free rows mapped through its distance CDF, put on random free rows."""
+        observed = np.bincount(prior.group_of_row[rows], minlength=prior.group_sizes.size)
+        free = prior.group_sizes - observed
+        counts = np.minimum(k, free)
+        active = np.flatnonzero(counts > 0)
+        counts = counts[active]
+        starts = np.cumsum(counts) - counts
+        group = np.repeat(active, counts)
+        within = np.arange(group.size) - np.repeat(starts, counts)
+        # the smallest uniforms of n free rows, in order: 1 - U_(j) = prod_{i <= j} V_i^(1 / (n - i)), V_i ~ U(0, 1),
+        # as a cumulative sum of logs restarted at each group's segment
+        steps = np.log(rng.random(group.size)) / (free[group] - within)
+        running = np.cumsum(steps)
+        running -= np.repeat(running[starts] - steps[starts], counts)
+        uniforms = -np.expm1(running)
         curves = self._distance_curves(step, prior)
-        for group, members in enumerate(prior.group_rows):
-            free = members.size - int(observed_per_group[group])
-            m = min(k, free)
-            if m == 0:
-                continue
-            uniforms = _smallest_uniforms(free, m, rng)
-            grid, cdf = curves[group]
-            distances = np.interp(uniforms, cdf, grid)
-            candidates.append((distances, _free_rows(members, rows, m, rng)))
-        distance = np.concatenate([d for d, _ in candidates])
-        row_ids = np.concatenate([r for _, r in candidates])
-        top = np.argsort(distance, kind="stable")[:k]
-        return row_ids[top], None
+        distance = np.empty(group.size)
+        for g, start, count in zip(active.tolist(), starts.tolist(), counts.tolist()):
+            grid, cdf = curves[g]
+            distance[start : start + count] = np.interp(uniforms[start : start + count], cdf, grid)
+        return distance, _free_rows_of_groups(prior, active, counts, rows, rng)
+
+    def _observed_within(self, step, rows, alpha, beta, reach: float, rng) -> tuple[np.ndarray, np.ndarray]:
+        """``(|theta - target|, row)`` of the observed rows whose Thompson sample lies within ``reach`` of the
+        target, drawn exactly (see the class docstring); all of them sampled directly when the window is wide."""
+        if rows.size == 0:
+            return np.zeros(0), rows
+        lo, hi = max(0.0, self.target - reach), min(1.0, self.target + reach)
+        if hi - lo >= 0.5 or lo <= 0.0 or hi >= 1.0:  # a wide window (or one touching an end): sample them all
+            distance = np.abs(rng.beta(alpha, beta) - self.target)
+            keep = distance < reach
+            return distance[keep], rows[keep]
+        # An upper bound of the log density over the window: its value at the target (with a lower bound of
+        # log B, from Stirling's series) plus the window's half-width times the largest slope of the log
+        # density there (|a - 1| / x + |b - 1| / (1 - x) at the window's worst end): the mean value theorem.
+        a1, b1 = alpha - 1.0, beta - 1.0
+        slope = np.abs(a1) / lo + np.abs(b1) / (1.0 - hi)
+        at_target = a1 * math.log(self.target) + b1 * math.log1p(-self.target) - _log_beta_lower(alpha, beta)
+        log_sup = at_target + reach * slope
+        bound = (hi - lo) * np.exp(log_sup)  # >= P(theta in the window)
+        certain = bound >= 1.0  # the window holds too much of its density to thin with one proposal
+        flagged = np.flatnonzero(~certain & (rng.random(rows.size) < bound))
+        x = lo + (hi - lo) * rng.random(flagged.size)
+        a, b = alpha[flagged], beta[flagged]
+        exact = np.array([math.lgamma(u) + math.lgamma(v) - math.lgamma(u + v) for u, v in zip(a, b)])
+        accept = rng.random(flagged.size) < np.exp(_log_beta_density(x, a, b, exact) - log_sup[flagged])
+        direct = np.flatnonzero(certain)
+        theta = rng.beta(alpha[direct], beta[direct])
+        distance = np.concatenate([np.abs(x[accept] - self.target), np.abs(theta - self.target)])
+        chosen = np.concatenate([rows[flagged[accept]], rows[direct]])
+        keep = distance < reach
+        return distance[keep], chosen[keep]
 
     def _distance_curves(self, step, prior: PriorIndex):
         if self._curves_cache is None or self._curves_cache[0] is not prior:
             self._curves_cache = (prior, [_distance_cdf(a, b, self.target) for a, b in prior.group_prior])
         return self._curves_cache[1]
 
-    def state_dict(self):
-        meta, arrays = super().state_dict()
-        meta["target"] = self.target
-        return meta, arrays
+    def settings(self):
+        return {**super().settings(), "target": self.target}
 
 
 def _distance_cdf(alpha: float, beta: float, target: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(r, P(|theta - target| <= r))`` on a grid, theta ~ Beta(alpha, beta) with alpha, beta >= 1 (a bounded
-    density, integrated by the trapezoid rule)."""
-    x = np.linspace(0.0, 1.0, _THOMPSON_GRID + 1)
-    inner = x[1:-1]
-    log_pdf = np.full(x.size, -np.inf)
-    log_pdf[1:-1] = (alpha - 1) * np.log(inner) + (beta - 1) * np.log1p(-inner)
-    if alpha == 1.0:
-        log_pdf[0] = 0.0
-    if beta == 1.0:
-        log_pdf[-1] = 0.0
-    pdf = np.exp(log_pdf - log_pdf.max())
-    cdf = np.concatenate([[0.0], np.cumsum((pdf[1:] + pdf[:-1]) / 2.0)])
-    cdf /= cdf[-1]
+    """``(r, P(|theta - target| <= r))`` on a grid, theta ~ Beta(alpha, beta) (any alpha, beta > 0: the CDF is
+    the regularised incomplete beta function, exact where a density integral is not, e.g. Jeffreys' prior)."""
     r = np.linspace(0.0, max(target, 1.0 - target), _THOMPSON_GRID + 1)
-    within = np.interp(target + r, x, cdf, right=1.0) - np.interp(target - r, x, cdf, left=0.0)
-    return r, np.maximum.accumulate(within)
+    within = beta_cdf(np.minimum(target + r, 1.0), alpha, beta) - beta_cdf(np.maximum(target - r, 0.0), alpha, beta)
+    return r, np.maximum.accumulate(np.clip(within, 0.0, 1.0))
 
 
-def _smallest_uniforms(n: int, m: int, rng) -> np.ndarray:
-    """The m smallest of n independent U(0, 1) values, in order (sequential order statistics)."""
-    out = np.empty(m)
-    previous = 0.0
-    for j in range(m):
-        previous = 1.0 - (1.0 - previous) * rng.random() ** (1.0 / (n - j))
-        out[j] = previous
+def beta_cdf(x: np.ndarray, a: float, b: float) -> np.ndarray:
+    """The regularised incomplete beta function I_x(a, b) (the Beta(a, b) CDF) at each x in [0, 1]: its
+    continued fraction by the modified Lentz method, on the side of (a + 1) / (a + b + 2) where it converges fast."""
+    x = np.asarray(x, dtype=np.float64)
+    out = np.where(x >= 1.0, 1.0, 0.0)
+    inside = (x > 0.0) & (x < 1.0)
+    if not inside.any():
+        return out
+    xi = x[inside]
+    log_beta = math.lgamma(a) + math.lgamma(b) - math.lgamma(a + b)
+    front = np.exp(a * np.log(xi) + b * np.log1p(-xi) - log_beta)
+    direct = xi < (a + 1.0) / (a + b + 2.0)
+    values = np.empty_like(xi)
+    values[direct] = front[direct] / a * _beta_fraction(xi[direct], a, b)
+    values[~direct] = 1.0 - front[~direct] / b * _beta_fraction(1.0 - xi[~direct], b, a)
+    out[inside] = np.clip(values, 0.0, 1.0)
     return out
+
+
+def _beta_fraction(x: np.ndarray, a: float, b: float, tolerance: float = 1e-12) -> np.ndarray:
+    tiny = 1e-300
+    c = np.ones_like(x)
+    d = 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / np.where(np.abs(d) < tiny, tiny, d)
+    h = d.copy()
+    for m in range(1, 10_000):
+        for numerator in (
+            m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+            -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1)),
+        ):
+            d = 1.0 + numerator * d
+            d = 1.0 / np.where(np.abs(d) < tiny, tiny, d)
+            c = 1.0 + numerator / c
+            c = np.where(np.abs(c) < tiny, tiny, c)
+            step = c * d
+            h *= step
+        if np.all(np.abs(step - 1.0) < tolerance):
+            break
+    return h
+
+
+def _free_rows_of_groups(prior: PriorIndex, groups: np.ndarray, counts: np.ndarray, observed: np.ndarray, rng):
+    """``counts[i]`` distinct rows of prior group ``groups[i]`` each, uniformly among its rows not observed (in
+    group order): proposals for all groups in one draw, observed and repeated rows rejected (most are free)."""
+    extra = 2 * counts + 8
+    group = np.repeat(groups, extra)
+    proposal = prior.group_members[
+        prior.group_starts[group] + (rng.random(group.size) * prior.group_sizes[group]).astype(np.int64)
+    ]
+    keep = np.ones(proposal.size, dtype=bool)
+    if observed.size:
+        at = np.minimum(np.searchsorted(observed, proposal), observed.size - 1)
+        keep = observed[at] != proposal
+    _, first = np.unique(proposal, return_index=True)  # rows belong to one group: repeats are within a group
+    first = np.sort(first[keep[first]])
+    group_of_first = group[first]
+    rank = np.arange(first.size) - np.searchsorted(group_of_first, group_of_first)
+    chosen = first[rank < counts[np.searchsorted(groups, group_of_first)]]
+    got = np.bincount(np.searchsorted(groups, group[chosen]), minlength=groups.size)
+    if (got < counts).any():  # rare: a group whose proposals were mostly observed or repeated; redraw it alone
+        parts = []
+        for i, g in enumerate(groups.tolist()):
+            members = prior.group_members[prior.group_starts[g] : prior.group_starts[g] + prior.group_sizes[g]]
+            parts.append(_free_rows(members, observed, int(counts[i]), rng))
+        return np.concatenate(parts)
+    return proposal[chosen]
 
 
 def _free_rows(members: np.ndarray, observed: np.ndarray, m: int, rng) -> np.ndarray:
@@ -746,13 +875,31 @@ def _free_rows(members: np.ndarray, observed: np.ndarray, m: int, rng) -> np.nda
     picked: list[int] = []
     taken: set[int] = set()
     while len(picked) < m:
-        row = int(members[int(rng.integers(members.size))])
-        at = int(np.searchsorted(observed, row))
-        if row in taken or (at < observed.size and observed[at] == row):
-            continue
-        taken.add(row)
-        picked.append(row)
+        proposal = members[rng.integers(members.size, size=2 * m + 8)]
+        if observed.size:
+            at = np.minimum(np.searchsorted(observed, proposal), observed.size - 1)
+            proposal = proposal[observed[at] != proposal]
+        for row in proposal.tolist():
+            if row not in taken:
+                taken.add(row)
+                picked.append(row)
+                if len(picked) == m:
+                    break
     return np.asarray(picked, dtype=np.int64)
+
+
+def _log_beta_lower(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """A lower bound of log B(alpha, beta) for alpha, beta > 0, from Stirling's series: lgamma(x) = S(x) + mu(x)
+    with S(x) = (x - 1/2) log x - x + log(2 pi) / 2 and 0 < mu(x) < 1 / (12 x) (Binet's remainder), so
+    log B(a, b) > S(a) + S(b) - S(a + b) - 1 / (12 (a + b)); within 0.35 nats of it for shapes >= 1/2."""
+    total = alpha + beta
+    bound = (alpha - 0.5) * np.log(alpha) + (beta - 0.5) * np.log(beta) - (total - 0.5) * np.log(total)
+    return bound + (0.5 * math.log(2.0 * math.pi) - 1e-9) - 1.0 / (12.0 * total)  # 1e-9: rounding stays below
+
+
+def _log_beta_density(x, alpha, beta, log_norm) -> np.ndarray:
+    """log of the Beta(alpha, beta) density at x in (0, 1), given log B(alpha, beta)."""
+    return (alpha - 1.0) * np.log(x) + (beta - 1.0) * np.log1p(-x) - log_norm
 
 
 SAMPLERS = {

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import checkpoint_fields as fields
+
 
 @dataclass(frozen=True)
 class DifficultyVersion:
@@ -75,9 +77,21 @@ class DifficultyTimeline:
         }
         return meta, {f"timeline_{i}": v.values for i, v in enumerate(self.versions)}
 
-    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
-        self.versions = [
-            DifficultyVersion(int(step), np.asarray(arrays[f"timeline_{i}"], dtype=np.float64), int(version))
-            for i, (step, version) in enumerate(zip(meta["effective_steps"], meta["versions"]))
-        ]
-        self._next_version = int(meta["next_version"])
+    def load_state_dict(self, meta: dict, arrays: dict[str, np.ndarray], num_rows: int) -> None:
+        """Restore from ``state_dict``; every version must hold ``num_rows`` values in [0, 1], in step order."""
+        steps, versions = fields.field(meta, "effective_steps"), fields.field(meta, "versions")
+        if not isinstance(steps, list) or not isinstance(versions, list) or len(steps) != len(versions):
+            raise ValueError("fields 'effective_steps' and 'versions' must be lists of the same length")
+        loaded = []
+        for i, (step, version) in enumerate(zip(steps, versions)):
+            entry = {"effective_step": step, "version": version}
+            values = fields.array(arrays, f"timeline_{i}", np.float64, low=0.0, high=1.0, size=num_rows)
+            loaded.append(
+                DifficultyVersion(
+                    fields.integer(entry, "effective_step", 0), values, fields.integer(entry, "version", 0)
+                )
+            )
+        if any(b.effective_step < a.effective_step for a, b in zip(loaded, loaded[1:])):
+            raise ValueError("field 'effective_steps' is not in order")
+        self.versions = loaded
+        self._next_version = fields.integer(meta, "next_version", len(loaded))

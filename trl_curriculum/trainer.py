@@ -22,6 +22,7 @@ import json
 import logging
 import math
 import os
+import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +35,7 @@ from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
 from .online import PassRatePosterior, RewardTracker, normalise_rewards
 from .samplers import SAMPLERS, ChunkDraw, CurriculumSampler
-from .scales import DIFFICULTY_SCALES, scale_like_column, validate_difficulties
+from .scales import DIFFICULTY_SCALES, pass_rate_samples, resolve_scale, scale_like_column, validate_difficulties
 from .schedules import SCHEDULES
 
 logger = logging.getLogger(__name__)
@@ -62,9 +63,11 @@ class CurriculumArguments:
             posterior pass rate), `"thompson"` (per chunk, the prompts whose Thompson-sampled pass rate lies nearest
             `curriculum_target_pass_rate`), `"naive"` (ranked easy to hard over the run), `"uniform"` (random
             chunks, the paper's Random baseline) or `"none"` (TRL's own sampler).
-        difficulty_column (`str`, *optional*, defaults to `"difficulty"`):
+        difficulty_column (`str` or `None`, *optional*, defaults to `"difficulty"`):
             Dataset column with one difficulty per row (higher is harder). Read from the training dataset even when
-            `remove_unused_columns=True` strips it from the batches.
+            `remove_unused_columns=True` strips it from the batches. A named column that is missing is an error
+            for every curriculum; `None` (or `"none"`) says there is none: `uniform` then ignores difficulty and
+            the model-aware curricula start from an uninformative prior.
         curriculum_mu0 (`float`, *optional*, defaults to `0.0`):
             Gaussian mean at the first step, on the [0, 1] difficulty scale.
         curriculum_sigma (`float`, *optional*, defaults to `0.3`):
@@ -73,9 +76,10 @@ class CurriculumArguments:
             How mu moves from `curriculum_mu0` to 1: `"linear"` (the paper), `"cosine"` or `"power"`.
         curriculum_power (`float`, *optional*, defaults to `0.5`):
             Exponent p of the `"power"` schedule, mu = mu0 + (1 - mu0) (t / (T - 1))^p.
-        curriculum_difficulty_scale (`str`, *optional*, defaults to `"rank"`):
+        curriculum_difficulty_scale (`str` or `None`, *optional*, defaults to `None`):
             How difficulties are put on [0, 1]: `"rank"` (quantiles), `"minmax"`, or `"raw"` (as given, must lie in
-            [0, 1]: the paper literally).
+            [0, 1]: the paper literally). `None`: `"raw"` for a column `trl-curriculum score --method pass-rate`
+            wrote (it is tagged as a pass rate in the dataset's features), `"rank"` for any other.
         curriculum_update_delay_steps (`int` or `None`, *optional*, defaults to `None`):
             Steps between a change of the curriculum's state (an observed reward, a re-scored difficulty) and the
             first draw it affects; it must cover the dataloader's prefetch (checked at run time). `None`:
@@ -92,19 +96,25 @@ class CurriculumArguments:
             Adaptive only: sensitivity, mu += eta * tanh(alpha * (reward - target)) (normalised reward).
         curriculum_reward_ema (`float`, *optional*, defaults to `0.3`):
             Weight of a prompt's newest group reward in its EMA, in (0, 1].
-        curriculum_prior_strength (`float`, *optional*, defaults to `2.0`):
+        curriculum_prior_strength (`float` or `None`, *optional*, defaults to `None`):
             Learnability/Thompson: pseudo-observations n0 behind each prompt's prior
-            Beta(1 + n0 p0, 1 + n0 (1 - p0)), p0 = 1 - difficulty on the [0, 1] axis (use
-            `curriculum_difficulty_scale="raw"` for a pass-rate difficulty); flat without a difficulty column.
+            Beta(1/2 + n0 p0, 1/2 + n0 (1 - p0)) (Jeffreys' prior plus n0 observations at p0 = 1 - difficulty on
+            the [0, 1] axis), in [0, 1e6]. `None`: the samples behind a tagged pass-rate column (the prior counts
+            as the observations it was estimated from), else 2. Without a column, or with a constant one,
+            the prior is Jeffreys' alone.
         curriculum_posterior_decay (`float`, *optional*, defaults to `0.8`):
             Learnability/Thompson: a prompt's earlier outcomes are multiplied by this each time it is observed
             again (the model moves), in (0, 1]; 1 keeps every outcome.
         curriculum_success_threshold (`float` or `None`, *optional*, defaults to `None`):
-            Learnability/Thompson: total reward (reward units) at or above which a completion counts as solved.
+            Learnability/Thompson: total reward (reward units) at or above which a completion counts as solved,
+            in (low, high] of `curriculum_reward_range`.
             `None` (default): each completion's reward normalised by `curriculum_reward_range` is a fractional
             success, which needs no threshold and is exactly pass/fail for a binary reward.
         curriculum_learnability_floor (`float`, *optional*, defaults to `0.01`):
-            Learnability: the floor eps of P proportional to p (1 - p) + eps (> 0), so no prompt is starved.
+            Learnability: the floor eps of P proportional to s^k + eps (> 0), so no prompt is starved.
+        curriculum_learnability_sharpness (`float`, *optional*, defaults to `3.0`):
+            Learnability: the exponent k of P proportional to s^k + eps, s the posterior probability that the
+            prompt's next group has reward spread (> 0).
         curriculum_target_pass_rate (`float`, *optional*, defaults to `0.5`):
             Thompson: the pass rate the chosen prompts' sampled theta lies nearest, in (0, 1).
         curriculum_online_weight (`float`, *optional*, defaults to `0.0`):
@@ -122,9 +132,12 @@ class CurriculumArguments:
             "choices": list(CURRICULA),
         },
     )
-    difficulty_column: str = field(
+    difficulty_column: str | None = field(
         default="difficulty",
-        metadata={"help": "Dataset column with one difficulty per row (higher is harder)."},
+        metadata={
+            "help": "Dataset column with one difficulty per row (higher is harder); 'none' if there is none "
+            "(a named column that is missing is an error)."
+        },
     )
     curriculum_mu0: float = field(
         default=0.0,
@@ -142,10 +155,11 @@ class CurriculumArguments:
         default=0.5,
         metadata={"help": "Exponent p of the 'power' schedule: mu = mu0 + (1 - mu0) * progress**p."},
     )
-    curriculum_difficulty_scale: str = field(
-        default="rank",
+    curriculum_difficulty_scale: str | None = field(
+        default=None,
         metadata={
-            "help": "How difficulties are put on [0, 1]: 'rank' (quantiles), 'minmax', or 'raw' (as given).",
+            "help": "How difficulties are put on [0, 1]: 'rank' (quantiles), 'minmax', or 'raw' (as given). "
+            "Default: 'raw' for a column `trl-curriculum score --method pass-rate` wrote, else 'rank'.",
             "choices": list(DIFFICULTY_SCALES),
         },
     )
@@ -172,9 +186,12 @@ class CurriculumArguments:
     curriculum_reward_ema: float = field(
         default=0.3, metadata={"help": "Weight of a prompt's newest group reward in its EMA, in (0, 1]."}
     )
-    curriculum_prior_strength: float = field(
-        default=2.0,
-        metadata={"help": "Learnability/Thompson: pseudo-observations behind the prior p0 = 1 - difficulty (>= 0)."},
+    curriculum_prior_strength: float | None = field(
+        default=None,
+        metadata={
+            "help": "Learnability/Thompson: pseudo-observations behind the prior p0 = 1 - difficulty, in [0, 1e6]. "
+            "Default: the samples behind a pass-rate column, else 2."
+        },
     )
     curriculum_posterior_decay: float = field(
         default=0.8,
@@ -188,7 +205,13 @@ class CurriculumArguments:
         },
     )
     curriculum_learnability_floor: float = field(
-        default=0.01, metadata={"help": "Learnability: weight floor added to p (1 - p), so no prompt is starved."}
+        default=0.01, metadata={"help": "Learnability: weight floor added to s^k, so no prompt is starved."}
+    )
+    curriculum_learnability_sharpness: float = field(
+        default=3.0,
+        metadata={
+            "help": "Learnability: exponent k of the weight s^k, s = P(the prompt's next group has reward spread)."
+        },
     )
     curriculum_target_pass_rate: float = field(
         default=0.5, metadata={"help": "Thompson: the sampled pass rate the chosen prompts lie nearest, in (0, 1)."}
@@ -199,11 +222,13 @@ class CurriculumArguments:
     )
 
     def __post_init__(self):
+        if isinstance(self.difficulty_column, str) and self.difficulty_column.strip().lower() in ("", "none"):
+            self.difficulty_column = None
         if self.curriculum not in CURRICULA:
             raise ValueError(f"curriculum must be one of {CURRICULA}, got {self.curriculum!r}.")
         if self.curriculum_schedule not in SCHEDULES:
             raise ValueError(f"curriculum_schedule must be one of {SCHEDULES}, got {self.curriculum_schedule!r}.")
-        if self.curriculum_difficulty_scale not in DIFFICULTY_SCALES:
+        if self.curriculum_difficulty_scale is not None and self.curriculum_difficulty_scale not in DIFFICULTY_SCALES:
             raise ValueError(
                 f"curriculum_difficulty_scale must be one of {DIFFICULTY_SCALES}, "
                 f"got {self.curriculum_difficulty_scale!r}."
@@ -234,12 +259,24 @@ class CurriculumArguments:
         _check_float("curriculum_alpha", self.curriculum_alpha, "> 0", lambda v: v > 0)
         _check_float("curriculum_reward_ema", self.curriculum_reward_ema, "in (0, 1]", lambda v: 0.0 < v <= 1.0)
         _check_float("curriculum_online_weight", self.curriculum_online_weight, "in [0, 1]", lambda v: 0.0 <= v <= 1.0)
-        _check_float("curriculum_prior_strength", self.curriculum_prior_strength, ">= 0", lambda v: v >= 0)
+        if self.curriculum_prior_strength is not None:
+            _check_float(
+                "curriculum_prior_strength", self.curriculum_prior_strength, "in [0, 1e6]", lambda v: 0 <= v <= 1e6
+            )
         _check_float("curriculum_posterior_decay", self.curriculum_posterior_decay, "in (0, 1]", lambda v: 0 < v <= 1)
         _check_float("curriculum_learnability_floor", self.curriculum_learnability_floor, "> 0", lambda v: v > 0)
+        _check_float(
+            "curriculum_learnability_sharpness", self.curriculum_learnability_sharpness, "> 0", lambda v: v > 0
+        )
         _check_float("curriculum_target_pass_rate", self.curriculum_target_pass_rate, "in (0, 1)", lambda v: 0 < v < 1)
         if self.curriculum_success_threshold is not None:
             _check_float("curriculum_success_threshold", self.curriculum_success_threshold, "finite", lambda v: True)
+            if not low < self.curriculum_success_threshold <= high:
+                raise ValueError(
+                    f"curriculum_success_threshold={self.curriculum_success_threshold} lies outside (low, high] of "
+                    f"curriculum_reward_range=[{low}, {high}]: every completion would count as "
+                    f"{'solved' if self.curriculum_success_threshold <= low else 'failed'}."
+                )
         if self.curriculum_update_delay_steps is not None and self.curriculum_update_delay_steps < 1:
             raise ValueError(f"curriculum_update_delay_steps must be >= 1, got {self.curriculum_update_delay_steps}.")
         super().__post_init__()
@@ -300,17 +337,27 @@ class CurriculumTrainerMixin:
         else:
             self._baseline_difficulty = self._difficulty_for_logging()
 
+    def _pass_rate_samples(self) -> int | None:
+        """Samples behind the difficulty column when `trl-curriculum score --method pass-rate` tagged it."""
+        column = self.args.difficulty_column
+        return None if column is None else pass_rate_samples(self.train_dataset, column)
+
+    @property
+    def curriculum_difficulty_scale(self) -> str:
+        """The scale the difficulty column is read on: the setting, else chosen by what the column is."""
+        return resolve_scale(self.args.curriculum_difficulty_scale, self._pass_rate_samples() is not None)
+
     def _difficulty_for_logging(self) -> np.ndarray | None:
         """With curriculum='none', the difficulty column (when there is a valid one), so the run logs the same
         difficulty panels as a curriculum run; TRL's sampler is left as it is whatever the column holds."""
         columns = getattr(self.train_dataset, "column_names", None) or []
-        if self.args.difficulty_column not in columns:
+        if self.args.difficulty_column is None or self.args.difficulty_column not in columns:
             return None
         try:
             return validate_difficulties(
                 self.train_dataset[self.args.difficulty_column],
                 self.args.difficulty_column,
-                self.args.curriculum_difficulty_scale,
+                self.curriculum_difficulty_scale,
             )
         except ValueError as error:
             logger.warning("curriculum='none': not logging difficulty (%s)", error)
@@ -349,23 +396,50 @@ class CurriculumTrainerMixin:
             )
         layout = self._curriculum_layout()
         columns = getattr(self.train_dataset, "column_names", None) or []
-        # uniform draws ignore difficulty (it is only logged), and a DifficultyCallback scores a missing column
-        # (model-aware curricula start from a flat prior without one)
-        optional = args.curriculum in ("uniform", *MODEL_AWARE) or self._difficulty_deferred()
-        if optional and args.difficulty_column not in columns:
-            difficulty = None
+        column = args.difficulty_column
+        if column is None:
+            if args.curriculum in ("gaussian", "naive", "adaptive") and not self._difficulty_deferred():
+                raise ValueError(
+                    f"curriculum={args.curriculum!r} draws by difficulty, but difficulty_column is none. Name the "
+                    "column (e.g. one `trl-curriculum score` wrote), or add a DifficultyCallback to score one."
+                )
+            difficulty = None  # uniform ignores it; the model-aware curricula start from Jeffreys' prior
+        elif column not in columns and self._difficulty_deferred():
+            difficulty = None  # the DifficultyCallback scores it at train begin
         else:
-            difficulty = read_column(self.train_dataset, args.difficulty_column)
+            difficulty = read_column(self.train_dataset, column)  # a missing column is named, for every curriculum
+        scale = self.curriculum_difficulty_scale
+        samples = self._pass_rate_samples()
+        if samples is not None and scale != "raw":
+            logger.warning(
+                "Column %r is a pass rate (scored by `trl-curriculum score --method pass-rate`) but is read on the "
+                "%r scale: curriculum_difficulty_scale raw (the default for such a column) keeps what it means.",
+                column,
+                scale,
+            )
+        if args.curriculum in MODEL_AWARE and difficulty is not None and samples is None and scale != "raw":
+            logger.warning(
+                "curriculum=%r takes 1 - difficulty as each prompt's prior pass rate, but column %r is read on the "
+                "%r scale, which spreads the values evenly over [0, 1] whatever they mean. If the column is a pass "
+                "rate (e.g. 1 - mean reward), set curriculum_difficulty_scale raw.",
+                args.curriculum,
+                column,
+                scale,
+            )
+        if args.curriculum_prior_strength is not None:
+            prior_strength = args.curriculum_prior_strength
+        else:
+            prior_strength = float(samples) if samples is not None else 2.0
         online = args.curriculum == "adaptive" or args.curriculum_online_weight > 0
         if online:
             self.curriculum_tracker = RewardTracker(layout.num_rows, args.curriculum_reward_ema)
         kwargs = {
-            "difficulty_scale": args.curriculum_difficulty_scale,
+            "difficulty_scale": scale,
             "seed": args.data_seed if args.data_seed is not None else args.seed,
             "total_steps": lambda: self.state.max_steps,
             # After a multi-process mid-epoch resume set_epoch is never called: derive the epoch instead.
             "epoch_source": lambda: layout.epoch_of_step(self.state.global_step),
-            "difficulty_column": args.difficulty_column,
+            "difficulty_column": column or "difficulty",
             "update_delay_steps": self._curriculum_delay(),
             "tracker": self.curriculum_tracker,
             "online_weight": args.curriculum_online_weight,
@@ -377,12 +451,13 @@ class CurriculumTrainerMixin:
         if args.curriculum in MODEL_AWARE:
             kwargs["posterior"] = PassRatePosterior(
                 layout.num_rows,
-                prior_strength=args.curriculum_prior_strength,
+                prior_strength=prior_strength,
                 decay=args.curriculum_posterior_decay,
                 success_threshold=args.curriculum_success_threshold,
             )
         if args.curriculum == "learnability":
             kwargs["floor"] = args.curriculum_learnability_floor
+            kwargs["sharpness"] = args.curriculum_learnability_sharpness
         if args.curriculum == "thompson":
             kwargs["target"] = args.curriculum_target_pass_rate
         if args.curriculum == "adaptive":
@@ -439,7 +514,7 @@ class CurriculumTrainerMixin:
         if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) and column in r for r in rows):
             return
         values = scale_like_column(
-            [r[column] for r in rows], self._baseline_difficulty, self.args.curriculum_difficulty_scale
+            [r[column] for r in rows], self._baseline_difficulty, self.curriculum_difficulty_scale
         )
         step = self.state.global_step
         self._log_curriculum(step, None, values)
@@ -529,6 +604,7 @@ class CurriculumTrainerMixin:
                 self._get_output_dir(trial=trial), f"{PREFIX_CHECKPOINT_DIR}-{self.state.global_step}"
             )
             meta, arrays = self.curriculum_sampler.state_dict()
+            meta["trainer"] = self._curriculum_job()
             with open(os.path.join(folder, CURRICULUM_STATE_NAME), "w", encoding="utf-8") as f:
                 json.dump(meta, f, indent=2)
             np.savez(os.path.join(folder, CURRICULUM_ARRAYS_NAME), **arrays)
@@ -540,8 +616,7 @@ class CurriculumTrainerMixin:
         path = os.path.join(checkpoint, CURRICULUM_STATE_NAME)
         if self.curriculum_sampler is None:
             if os.path.exists(path):
-                with open(path, encoding="utf-8") as f:
-                    strategy = json.load(f).get("strategy")
+                strategy = _read_state_json(path).get("strategy")
                 raise ValueError(
                     f"{checkpoint} was written by a curriculum={strategy!r} run, but this run has curriculum='none': "
                     f"resuming would silently train on TRL's sampler instead. Resume with --curriculum {strategy}."
@@ -552,11 +627,58 @@ class CurriculumTrainerMixin:
                 f"{path} is missing: this checkpoint was not written by a curriculum={self.args.curriculum!r} run, "
                 "so resuming cannot continue its curriculum."
             )
+        meta, arrays = read_curriculum_state(checkpoint)
+        try:
+            self.curriculum_sampler.load_state_dict(meta, arrays, completed_steps=self.state.global_step)
+            job = meta.get("trainer", {})
+            for key, mine in self._curriculum_job().items():
+                if key in job and job[key] != mine:
+                    raise ValueError(
+                        f"The checkpoint's curriculum state has {key}={job[key]!r} but this run has {mine!r}: "
+                        "resuming would not continue the same curriculum. Resume with the original settings."
+                    )
+        except (KeyError, TypeError) as error:  # a field of the wrong shape the readers did not foresee
+            raise ValueError(
+                f"{checkpoint}: the curriculum state is damaged ({type(error).__name__}: {error})."
+            ) from None
+        except ValueError as error:
+            raise ValueError(f"{checkpoint} ({CURRICULUM_STATE_NAME} / {CURRICULUM_ARRAYS_NAME}): {error}") from None
+
+    def _curriculum_job(self) -> dict:
+        """What the trainer adds to the curriculum's settings: how rewards become observations."""
+        return {
+            "reward_range": [float(v) for v in self.args.curriculum_reward_range],
+            "reward_weights": [float(w) for w in self.reward_weights.tolist()],
+        }
+
+
+def _read_state_json(path) -> dict:
+    try:
         with open(path, encoding="utf-8") as f:
             meta = json.load(f)
-        with np.load(os.path.join(checkpoint, CURRICULUM_ARRAYS_NAME)) as stored:
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path} cannot be read ({error}): the checkpoint is damaged; resume from another.") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(meta).__name__}.")
+    return meta
+
+
+def read_curriculum_state(checkpoint) -> tuple[dict, dict[str, np.ndarray]]:
+    """``(metadata, arrays)`` of a checkpoint's curriculum state; a torn or unreadable file is named."""
+    meta = _read_state_json(os.path.join(checkpoint, CURRICULUM_STATE_NAME))
+    arrays_path = os.path.join(checkpoint, CURRICULUM_ARRAYS_NAME)
+    try:
+        with np.load(arrays_path) as stored:
             arrays = {name: stored[name] for name in stored.files}
-        self.curriculum_sampler.load_state_dict(meta, arrays)
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"{arrays_path} is missing: the checkpoint is incomplete; resume from another."
+        ) from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        raise ValueError(
+            f"{arrays_path} cannot be read ({error}): the checkpoint is damaged; resume from another."
+        ) from None
+    return meta, arrays
 
 
 class CurriculumGRPOTrainer(CurriculumTrainerMixin, GRPOTrainer):
