@@ -58,23 +58,26 @@ def _render(args) -> None:
 def _eval(args) -> None:
     from .data import CityNav
     from .evaluate import BASELINES, HFPolicy, VLLMPolicy, evaluate, refuse_existing_results
+    from .pipeline import evaluation_settings, load_vision_model
 
     data = CityNav(args.citynav_root)
     if not args.overwrite:  # before a model is loaded: a collision costs nothing
         refuse_existing_results(args.out, [args.split])
     if args.max_new_tokens is None:
         args.max_new_tokens = PROTOCOLS[args.protocol].max_new_tokens
+    given = {"max_pixels": args.max_pixels, "metres_per_pixel": args.metres_per_pixel, "prompt": args.prompt}
+    settings, origin = evaluation_settings(given, args.model)  # a trained model: its training resolution
+    print(f"Evaluating at {origin}")
     if args.policy is not None:
         policy = BASELINES[args.policy]()
     elif args.backend == "vllm":
         policy = VLLMPolicy(args.model, max_new_tokens=args.max_new_tokens)
     else:
-        from transformers import AutoModelForImageTextToText, AutoProcessor
+        from trl import ModelConfig
 
-        import trl_curriculum.offline  # noqa: F401 - registers the offline tiny processor class, if a model uses it
-
-        processor = AutoProcessor.from_pretrained(args.model)
-        model = AutoModelForImageTextToText.from_pretrained(args.model, dtype="auto")
+        model, processor, _ = load_vision_model(
+            ModelConfig(model_name_or_path=args.model, dtype="auto"), max_pixels=settings["max_pixels"]
+        )
         policy = HFPolicy(model.eval(), processor, max_new_tokens=args.max_new_tokens, batch_size=args.batch_size)
     evaluation = evaluate(
         data,
@@ -83,47 +86,46 @@ def _eval(args) -> None:
         tier=args.tier,
         queries=args.queries,
         actions_per_query=args.max_actions,
-        metres_per_pixel=args.metres_per_pixel,
-        max_pixels=args.max_pixels,
+        metres_per_pixel=settings["metres_per_pixel"],
+        max_pixels=settings["max_pixels"],
         batch_size=args.batch_size,
         limit=args.limit,
         out_dir=args.out,
         overwrite=args.overwrite,
         protocol=args.protocol,
-        prompt=args.prompt,
+        prompt=settings["prompt"],
     )
     print(evaluation.table())
-    summary = evaluation.summary
-    print(
-        f"protocol {summary['protocol']}: {summary['dropped']} episode(s) dropped, {summary['filtered']} filtered, "
-        f"{summary['unparsed_queries']} unparsed queries"
-    )
-    if summary["failures"]:
-        print(f"failed episodes by reason: {summary['failures']}")
+    print(evaluation.counts_line())
+    print(evaluation.settings_line())
+    if evaluation.summary["failures"]:
+        print(f"failed episodes by reason: {evaluation.summary['failures']}")
     print(f"Wrote per-episode results and the summary to {args.out}")
 
 
-def _add_scale(parser) -> None:
+def _add_scale(parser, from_run: bool = False) -> None:
+    run = " (default: as the model was trained, from its citynav_run.json; else " if from_run else " (default: "
     parser.add_argument(
         "--metres_per_pixel",
         type=positive_float,
         default=None,
-        help="render the map at least this coarse, in metres per pixel (default: as the budget allows)",
+        help="render the map at least this coarse, in metres per pixel" + run + "as the budget allows)",
     )
     parser.add_argument(
         "--max_pixels",
         type=positive_int,
-        default=1024 * 1024,
-        help="pixel budget of the map image (default: %(default)s, ~1,300 Qwen2.5-VL visual tokens)",
+        default=None if from_run else 1024 * 1024,
+        help="pixel budget of the map image" + run + "1048576, ~1,300 Qwen2.5-VL visual tokens)",
     )
 
 
-def _add_prompt(parser) -> None:
+def _add_prompt(parser, from_run: bool = False) -> None:
     parser.add_argument(
         "--prompt",
-        default="appendix",
+        default=None if from_run else "appendix",
         choices=sorted(PROMPTS),
-        help="prompt wording: the paper's appendix (default) or the released training data's",
+        help="prompt wording: the paper's appendix or the released training data's"
+        + (" (default: as the model was trained; else appendix)" if from_run else " (default: appendix)"),
     )
 
 
@@ -206,8 +208,8 @@ def parser() -> CommandParser:
     )
     evaluation.add_argument("--batch_size", type=positive_int, default=8, help="queries per generate() call")
     evaluation.add_argument("--limit", type=positive_int, default=None, help="only the first N episodes")
-    _add_scale(evaluation)
-    _add_prompt(evaluation)
+    _add_scale(evaluation, from_run=True)
+    _add_prompt(evaluation, from_run=True)
     evaluation.add_argument(
         "--protocol",
         default="strict",

@@ -107,6 +107,7 @@ class Episode:
     description: str
     split: str
     trajectory: tuple[Pose, ...]
+    marker_m: tuple[float, float, float] | None = None  # where the annotator's last marker was
     processed: ProcessedDescription | None = None
     target_object: CityObject | None = None
     landmarks: tuple[CityObject, ...] = ()
@@ -424,6 +425,10 @@ class CityNav:
         target = tuple(float(v) for v in record["target_positions"][-1])
         if len(target) != 3 or not all(math.isfinite(v) for v in target):
             raise ValueError(f"target position {target} is not a finite (x, y, z)")
+        markers = record.get("marker_positions") or []
+        marker = tuple(float(v) for v in markers[-1]) if markers else None
+        if marker is not None and (len(marker) != 3 or not all(math.isfinite(v) for v in marker)):
+            raise ValueError(f"marker position {marker} is not a finite (x, y, z)")
         description = record["descriptions"][0]
         if not isinstance(description, str) or not description.strip():
             raise ValueError("empty description")
@@ -465,6 +470,7 @@ class CityNav:
             description=description.strip(),
             split=str(record.get("split") or split),
             trajectory=trajectory,
+            marker_m=marker,
             processed=processed,
             target_object=self.objects.get(map_name, {}).get(object_id),
             landmarks=tuple(landmarks),

@@ -30,11 +30,13 @@ from tqdm.auto import tqdm
 from .data import CityNav, Episode
 from .env import Action, UAVEnv
 from .geometry import MapFrame, Pose, polygon_box, polygon_centroid
-from .metrics import EpisodeMetrics, as_dict, episode_metrics, metrics_table, summarise
+from .metrics import EpisodeMetrics, as_dict, episode_metrics, json_safe, metrics_table, summarise
 from .parsing import parse_completion
 from .planner import fly_to
 from .prompt import navigation_prompt
+from .released_rewards import released_location
 from .render import render_episode
+from .teacher import teacher_action_count
 
 QUERIES_PER_EPISODE = 2
 ACTIONS_PER_QUERY = 75
@@ -124,10 +126,19 @@ class HFPolicy:
     name = "model"
 
     def __init__(self, model, processor, max_new_tokens: int = 512, batch_size: int = 4):
+        if not isinstance(max_new_tokens, int) or max_new_tokens < 1:
+            raise ValueError(f"max_new_tokens must be an integer >= 1, got {max_new_tokens!r}.")
         self.model, self.processor = model, processor
         self.max_new_tokens, self.batch_size = max_new_tokens, batch_size
         tokenizer = getattr(processor, "tokenizer", processor)
         tokenizer.padding_side = "left"
+
+    def describe(self) -> dict:
+        """What decides this policy's answers, for the evaluation's summary."""
+        return {
+            "model": str(getattr(self.model, "name_or_path", "") or "in memory"),
+            "max_new_tokens": self.max_new_tokens,
+        }
 
     @staticmethod
     def messages(prompt: list[dict]) -> list[dict]:
@@ -178,8 +189,14 @@ class VLLMPolicy:
             raise ImportError("VLLMPolicy needs vLLM: `pip install vllm`, or evaluate with the transformers backend.")
         from vllm import LLM, SamplingParams
 
+        if not isinstance(max_new_tokens, int) or max_new_tokens < 1:
+            raise ValueError(f"max_new_tokens must be an integer >= 1, got {max_new_tokens!r}.")
+        self.model_path, self.max_new_tokens = str(model_path), max_new_tokens
         self.llm = LLM(model=model_path, **llm_kwargs)
         self.params = SamplingParams(max_tokens=max_new_tokens, temperature=0.0)
+
+    def describe(self) -> dict:
+        return {"model": self.model_path, "max_new_tokens": self.max_new_tokens, "backend": "vllm"}
 
     def __call__(self, queries):
         conversations = []
@@ -215,9 +232,13 @@ class Protocol:
             drops exceptions) instead of counted as a failure; either way it is counted in the summary.
         altitude_above_ground_m (`float` or `None`): Start every episode at the map's ground level plus this
             (FlightGPT and CityNav's MGP: 50 m) instead of the recorded start altitude.
-        max_teacher_actions (`int` or `None`): Leave out episodes whose recorded trajectory is longer than this
-            many actions (counted as filtered).
+        max_teacher_actions (`int` or `None`): Leave out episodes whose look-ahead teacher needs more than this
+            many actions along the human trajectory (``citynav.teacher``: what the released generator counts), at
+            the protocol's altitude; counted as filtered.
         max_new_tokens (`int`): The completion budget the protocol gives a model (FlightGPT generates up to 2,000).
+        released_parsing (`bool`): Read a completion's location as the released evaluator does (the first
+            ``"target_location": [int, int]`` anywhere, ``citynav.released_rewards.released_location``) instead of
+            with ``citynav.parsing`` (its own block, floats, any spacing).
     """
 
     name: str
@@ -226,11 +247,12 @@ class Protocol:
     altitude_above_ground_m: float | None
     max_teacher_actions: int | None
     max_new_tokens: int
+    released_parsing: bool = False
 
 
 PROTOCOLS = {
     "strict": Protocol("strict", False, False, None, None, 512),
-    "flightgpt": Protocol("flightgpt", True, True, 50.0, 500, 2000),
+    "flightgpt": Protocol("flightgpt", True, True, 50.0, 500, 2000, released_parsing=True),
 }
 
 
@@ -275,6 +297,7 @@ class Evaluation:
     results: list[EpisodeResult]
     protocol: str = "strict"
     filtered: int = 0
+    settings: dict = field(default_factory=dict)  # how it was made: model, resolution, budget, tier, limit, ...
 
     @property
     def summary(self) -> dict:
@@ -291,7 +314,19 @@ class Evaluation:
             "dropped": sum(r.dropped for r in self.results),
             "filtered": self.filtered,
             "unparsed_queries": sum(r.unparsed_queries for r in self.results),
+            "settings": self.settings,
         }
+
+    def counts_line(self) -> str:
+        """The protocol and what it left out, in one line (every printed or written summary carries it)."""
+        s = self.summary
+        return (
+            f"protocol {s['protocol']}: {s['dropped']} episode(s) dropped, {s['filtered']} filtered, "
+            f"{s['unparsed_queries']} unparsed queries"
+        )
+
+    def settings_line(self) -> str:
+        return "settings: " + ", ".join(f"{k}={v}" for k, v in self.settings.items())
 
     def table(self) -> str:
         return metrics_table({self.policy: {self.split: self.summary["overall"]}})
@@ -342,16 +377,26 @@ class ResultWriter:
     def append(self, results: Sequence[EpisodeResult]) -> None:
         with open(self.paths[0], "a", encoding="utf-8") as f:
             for result in results:
-                f.write(json.dumps(result.record()) + "\n")
+                f.write(json.dumps(json_safe(result.record())) + "\n")
 
     def finish(self, evaluation: Evaluation) -> Path:
-        self.paths[1].write_text(json.dumps(evaluation.summary, indent=2))
-        s = evaluation.summary
-        self.paths[2].write_text(
-            f"{evaluation.table()}\n\nprotocol {s['protocol']}: {s['dropped']} episode(s) dropped, "
-            f"{s['filtered']} filtered, {s['unparsed_queries']} unparsed queries\n"
-        )
+        self.paths[1].write_text(json.dumps(json_safe(evaluation.summary), indent=2, allow_nan=False))
+        self.paths[2].write_text(f"{evaluation.table()}\n\n{evaluation.counts_line()}\n{evaluation.settings_line()}\n")
         return self.out
+
+
+# A pixel coarser than this would move a whole-pixel answer by more than 1.4 m (7% of the 20 m success radius).
+MAX_READABLE_METRES_PER_PIXEL = 2.0
+
+
+def _teacher_actions(data: CityNav, episode: Episode, rules: Protocol) -> int:
+    """The look-ahead teacher's actions along the episode's human trajectory (and last marker), as the released
+    generator counts them, at the protocol's altitude (the recorded one when it fixes none)."""
+    positions = [(p.x_m, p.y_m, p.z_m) for p in episode.trajectory]
+    if episode.marker_m is not None:
+        positions.append(episode.marker_m)
+    altitude = _start_pose(data, episode, rules).z_m
+    return teacher_action_count(episode.start, positions, altitude, limit=rules.max_teacher_actions)
 
 
 def _start_pose(data: CityNav, episode: Episode, rules: Protocol) -> Pose:
@@ -422,12 +467,20 @@ def evaluate(
         if value is not None and (not isinstance(value, int) or value < low):
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
     navigation_prompt("", (0.0, 0.0), prompt)  # an unknown wording is refused before any episode runs
-    episodes = data.episodes(split, tier=tier).episodes
+    episodes = data.episodes(split, tier=tier).episodes[:limit]  # the first N, then the protocol's filter
+    for map_name in sorted({e.map_name for e in episodes}):
+        frame = data.frame(map_name).within_pixel_budget(max_pixels=max_pixels, metres_per_pixel=metres_per_pixel)
+        if frame.metres_per_pixel > MAX_READABLE_METRES_PER_PIXEL:
+            raise ValueError(
+                f"At max_pixels={max_pixels}, metres_per_pixel={metres_per_pixel} map {map_name} renders at "
+                f"{frame.metres_per_pixel:.3g} m/px, coarser than {MAX_READABLE_METRES_PER_PIXEL} m/px: answers in "
+                "whole pixels could not place a goal within the success radius. Raise max_pixels or lower "
+                "metres_per_pixel."
+            )
     filtered = 0
     if rules.max_teacher_actions is not None:
-        kept = [e for e in episodes if len(e.trajectory) - 1 <= rules.max_teacher_actions]
+        kept = [e for e in episodes if _teacher_actions(data, e, rules) <= rules.max_teacher_actions]
         filtered, episodes = len(episodes) - len(kept), kept
-    episodes = episodes[:limit]
     if not episodes:
         raise ValueError(f"No episodes to evaluate in split {split!r} under {data.root}.")
     writer = ResultWriter(out_dir, split, overwrite=overwrite) if out_dir is not None else None
@@ -460,12 +513,15 @@ def evaluate(
                         state.dropped = rules.drop_errored
                         continue
                     state.completions.append(completion)
-                    parsed = parse_completion(completion)
-                    location = parsed.target_location
+                    if rules.released_parsing:
+                        location, problems = released_location(completion), ["target_location: no released match"]
+                    else:
+                        parsed = parse_completion(completion)
+                        location, problems = parsed.target_location, parsed.problems
                     if location is None:
                         state.unparsed_queries += 1
                         if not rules.parse_failure_stays:
-                            state.failure = "parse: " + "; ".join(p for p in parsed.problems if p.startswith("target"))
+                            state.failure = "parse: " + "; ".join(p for p in problems if p.startswith("target"))
                         continue  # flightgpt: a stay-put query, the episode goes on
                     state.predictions_px.append([float(v) for v in location])
                     x, y = query.frame.to_world(location[0], location[1])
@@ -485,7 +541,18 @@ def evaluate(
             writer.append(states)
         bar.update(len(batch))
     bar.close()
-    evaluation = Evaluation(split, getattr(policy, "name", type(policy).__name__), results, rules.name, filtered)
+    settings = {
+        **(policy.describe() if hasattr(policy, "describe") else {}),
+        "max_pixels": max_pixels,
+        "metres_per_pixel": metres_per_pixel,
+        "prompt": prompt,
+        "tier": tier,
+        "limit": limit,
+        "queries": queries,
+        "actions_per_query": actions_per_query,
+    }
+    name = getattr(policy, "name", type(policy).__name__)
+    evaluation = Evaluation(split, name, results, rules.name, filtered, settings)
     if writer is not None:
         writer.finish(evaluation)
     return evaluation

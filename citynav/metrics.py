@@ -99,3 +99,15 @@ def metrics_table(results: dict[str, dict], title: str = "Method") -> str:
 
 def as_dict(metrics: EpisodeMetrics) -> dict:
     return asdict(metrics)
+
+
+def json_safe(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN: a split whose every episode was
+    dropped has no mean to report)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value

@@ -65,9 +65,10 @@ class CityNavTrainingArguments(CityNavDataArguments):
     lora_scope: str | None = field(
         default=None,
         metadata={
-            "help": "With --use_peft: 'attention' (the LM's q/k/v/o) or 'language_model_linear' (every LM linear "
-            "layer, MLP included: FlightGPT's); None: --lora_target_modules as given.",
-            "choices": [None, "attention", "language_model_linear"],
+            "help": "With --use_peft: 'attention' (the LM's q/k/v/o), 'language_model_linear' (every LM linear "
+            "layer, MLP included: FlightGPT's SFT) or 'all_linear_but_vision' (every linear layer outside the "
+            "vision tower, lm_head included: the released GRPO trainer's); None: --lora_target_modules as given.",
+            "choices": [None, "attention", "language_model_linear", "all_linear_but_vision"],
         },
     )
     train_limit: int | None = field(default=None, metadata={"help": "Only the first N training episodes."})
@@ -124,9 +125,32 @@ def cached_dataset(
     return load_from_disk(str(path))
 
 
-def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
+def cap_image_pixels(processor, max_pixels: int | None) -> None:
+    """Let ``processor`` take images of up to ``max_pixels`` as they are (to the 28-px grid Qwen's patches need).
+
+    ``max_pixels`` sets the size the map is rendered at; a Qwen processor has its own cap (12,845,056 px by
+    default) and would shrink a larger map before the model sees it, while the prompt's and the rewards' pixel
+    coordinates stay in the rendered frame. Loading it with the run's budget keeps the two frames one (the
+    released README has users raise the processor's max_pixels for this reason). Its minimum is left as it is.
+    """
+    size = getattr(getattr(processor, "image_processor", None), "size", None)
+    if max_pixels is None or size is None:
+        return
+    if hasattr(size, "longest_edge"):
+        size.longest_edge = max(int(max_pixels), size.shortest_edge or 0)
+    elif isinstance(size, dict) and "longest_edge" in size:
+        size["longest_edge"] = max(int(max_pixels), size.get("shortest_edge") or 0)
+
+
+def load_vision_model(model_args, tiny_max_image_tokens: int = 64, max_pixels: int | None = None):
     """``(model, processor, is_tiny)``: the model of ``model_args``, or the offline tiny Qwen2.5-VL when none is
-    given."""
+    given; the processor takes images of up to ``max_pixels`` unresized (``cap_image_pixels``)."""
+    model, processor, tiny = _load_vision_model(model_args, tiny_max_image_tokens)
+    cap_image_pixels(processor, max_pixels)
+    return model, processor, tiny
+
+
+def _load_vision_model(model_args, tiny_max_image_tokens: int):
     from transformers import AutoModelForImageTextToText, AutoProcessor
 
     if model_args.model_name_or_path is None:
@@ -163,9 +187,12 @@ def load_vision_model(model_args, tiny_max_image_tokens: int = 64):
 LORA_SCOPES = {
     # the language model's attention projections (the vision tower's are named qkv / proj, so stay frozen)
     "attention": ["q_proj", "k_proj", "v_proj", "o_proj"],
-    # every linear layer of the language model, MLP included (FlightGPT / the released trainer); a regex, since
-    # the vision tower's MLP shares the gate/up/down_proj names and stays frozen
+    # every linear layer of the language model, MLP included (LLaMA-Factory's `lora_target: all`, FlightGPT's
+    # SFT); a regex, since the vision tower's MLP shares the gate/up/down_proj names and stays frozen
     "language_model_linear": r".*language_model\..*\.(q_proj|k_proj|v_proj|o_proj|gate_proj|up_proj|down_proj)",
+    # every linear layer outside the vision tower, lm_head included: the released GRPO trainer's
+    # find_all_linear_names (every nn.Linear whose name does not contain "visual"; embeddings are not linear)
+    "all_linear_but_vision": r"(?!.*visual).*(?:(?:q|k|v|o|gate|up|down)_proj|lm_head)",
 }
 
 
@@ -271,8 +298,60 @@ def training_inputs(script_args: CityNavTrainingArguments, model_args, output_di
     """``(data root, training dataset, model, processor, is_tiny)`` for a ``task`` (``citynav.build.TASKS``) recipe."""
     root = data_root(script_args, output_dir)
     dataset = cached_dataset(script_args, root, output_dir, script_args.train_split, task, script_args.train_limit)
-    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens)
+    model, processor, tiny = load_vision_model(model_args, script_args.tiny_max_image_tokens, script_args.max_pixels)
     return root, dataset, model, processor, tiny
+
+
+# -- the settings a run was trained with, for its evaluation ------------------------------------------------------
+RUN_SETTINGS_FILE = "citynav_run.json"
+# What an evaluation of a trained model must share with its training: the map's resolution and the wording.
+EVALUATION_SETTINGS = {"max_pixels": 1024 * 1024, "metres_per_pixel": None, "prompt": "appendix"}
+
+
+def save_run_settings(args: CityNavDataArguments, output_dir, **extra) -> Path:
+    """Write ``<output_dir>/citynav_run.json`` (main process): the data settings a trained model's evaluation
+    must reuse, and ``extra`` (the recipe's protocol, reward)."""
+    import json
+
+    path = Path(output_dir) / RUN_SETTINGS_FILE
+    if PartialState().is_main_process:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        settings = {name: getattr(args, name) for name in EVALUATION_SETTINGS}
+        path.write_text(json.dumps({**settings, **extra}, indent=2))
+    return path
+
+
+def run_settings(model_path) -> tuple[dict, Path] | tuple[None, None]:
+    """``(settings, file)`` a recipe saved beside the model (in its folder, or the run's folder above a
+    ``checkpoint-N``), or ``(None, None)`` for a model no recipe trained (a hub id, a base model)."""
+    import json
+
+    if model_path is None:
+        return None, None
+    for folder in (Path(model_path), Path(model_path).parent):
+        path = folder / RUN_SETTINGS_FILE
+        if path.is_file():
+            try:
+                return json.loads(path.read_text()), path
+            except json.JSONDecodeError as error:
+                raise ValueError(f"{path} cannot be read ({error}); fix or delete it, or pass the settings.") from None
+    return None, None
+
+
+def evaluation_settings(given: dict, model_path) -> tuple[dict, str]:
+    """The resolution and wording to evaluate ``model_path`` with: each of ``EVALUATION_SETTINGS`` as given, else
+    as the model was trained (``run_settings``), else the default; and a line saying where they came from."""
+    saved, path = run_settings(model_path)
+    values, sources = {}, []
+    for name, default in EVALUATION_SETTINGS.items():
+        if given.get(name) is not None:
+            values[name], source = given[name], "given"
+        elif saved is not None and name in saved:
+            values[name], source = saved[name], f"as trained ({path})"
+        else:
+            values[name], source = default, "default"
+        sources.append(f"{name}={values[name]} ({source})")
+    return values, ", ".join(sources)
 
 
 def evaluate_baselines(root: Path, names, splits, out_dir, **settings):

@@ -17,7 +17,7 @@ import numpy as np
 
 from trl_curriculum.plots import plot_curves, plot_sampling_drift
 
-from .metrics import metrics_table
+from .metrics import json_safe, metrics_table
 
 PIPELINE_ONLY_NOTE = (
     "This run used a tiny model with random weights (the embedded default): its metrics check that the pipeline "
@@ -79,8 +79,11 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows: dict[str, dict] = {}
+    how: list[str] = []  # one line per evaluation: its protocol, what it left out, its settings
     for e in evaluations:
-        rows.setdefault(title if e.policy in ("model", "vllm") else f"baseline: {e.policy}", {})[e.split] = e.summary
+        name = title if e.policy in ("model", "vllm") else f"baseline: {e.policy}"
+        rows.setdefault(name, {})[e.split] = e.summary
+        how.append(f"- {name}, {e.split}: {e.counts_line()}; {e.settings_line()}")
     table = metrics_table({name: {s: v["overall"] for s, v in row.items()} for name, row in rows.items()})
     summary = training_summary(log_history, curriculum_steps)
     lines = [f"# {title}", ""]
@@ -95,7 +98,7 @@ def write_report(
                     lines.append(f"- {name}, {split} by tier: {tiers}")
                 if s["failures"]:
                     lines.append(f"- {name}, {split} failed episodes by reason: {s['failures']}")
-        lines.append("")
+        lines += how + [""]
     if "reward" in summary:
         lines += [
             "## Training",
@@ -176,5 +179,5 @@ def write_report(
         "reward_probe": probe,
         "plots": sorted(plots),
     }
-    (out / "metrics.json").write_text(json.dumps(report, indent=2))
+    (out / "metrics.json").write_text(json.dumps(json_safe(report), indent=2, allow_nan=False))
     return out

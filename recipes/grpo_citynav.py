@@ -22,7 +22,7 @@ from accelerate import PartialState
 from embedded_default import with_embedded_default
 from trl import ModelConfig, TrlParser
 
-from citynav.evaluate import HFPolicy
+from citynav.evaluate import PROTOCOLS, HFPolicy
 from citynav.pipeline import (
     CityNavTrainingArguments,
     evaluate_baselines,
@@ -30,9 +30,11 @@ from citynav.pipeline import (
     load_vision_model,
     peft_config_for,
     reward_probe,
+    save_run_settings,
     training_inputs,
     warm_start_tiny,
 )
+from citynav.released_rewards import released_reward_funcs
 from citynav.report import PIPELINE_ONLY_NOTE, WARM_STARTED_TINY_NOTE, write_report
 from citynav.rewards import citynav_reward_funcs
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
@@ -53,6 +55,7 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
         rescore_every_steps: Re-score with the current policy every N steps (DifficultyCallback).
         eval_queries / eval_max_actions / eval_max_new_tokens / eval_batch_size: The closed loop.
         eval_protocol: How the closed loop counts episodes (``citynav.evaluate.PROTOCOLS``).
+        citynav_reward: ``ours`` (``citynav.rewards``) or ``released`` (``citynav.released_rewards``).
         eval_baselines: Baselines evaluated on the same episodes (rows of the report's table).
         reward_probe_rows / reward_probe_samples: The before/after reward probe on fixed prompts.
         tiny_warm_start_steps / tiny_warm_start_learning_rate: The embedded default's SFT warm start.
@@ -86,8 +89,9 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     )
     eval_queries: int = field(default=2, metadata={"help": "Goal queries per episode (FlightGPT: 2)."})
     eval_max_actions: int = field(default=75, metadata={"help": "Planner actions per query (FlightGPT: 75)."})
-    eval_max_new_tokens: int = field(
-        default=512, metadata={"help": "Completion budget of each query (training: 512)."}
+    eval_max_new_tokens: int | None = field(
+        default=None,
+        metadata={"help": "Completion budget of each query; None: the eval_protocol's (strict 512, flightgpt 2,000)."},
     )
     eval_batch_size: int = field(default=8, metadata={"help": "Queries per generate() call."})
     eval_protocol: str = field(
@@ -100,6 +104,15 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     eval_baselines: list[str] = field(
         default_factory=lambda: ["random", "landmark"],
         metadata={"help": "Baselines evaluated on the same episodes, as rows beside the model's (empty: none)."},
+    )
+    citynav_reward: str = field(
+        default="ours",
+        metadata={
+            "help": "The GRPO reward: 'ours' (citynav.rewards: a tolerant parser, goal in metres) or 'released' "
+            "(citynav.released_rewards: FlightGPT's integer-only first-match patterns, [0, 0] scored, its IoU, the "
+            "batch's last format score).",
+            "choices": ["ours", "released"],
+        },
     )
     reward_probe_rows: int = field(
         default=0,
@@ -117,7 +130,15 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
 
 def main(script_args, training_args, model_args):
     root, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, "grpo")
-    funcs, weights = citynav_reward_funcs()
+    if script_args.eval_max_new_tokens is None:
+        script_args.eval_max_new_tokens = PROTOCOLS[script_args.eval_protocol].max_new_tokens
+    save_run_settings(
+        script_args,
+        training_args.output_dir,
+        eval_protocol=script_args.eval_protocol,
+        reward=script_args.citynav_reward,
+    )  # what an evaluation of this run (or of its checkpoints) reads back: its resolution and wording
+    funcs, weights = released_reward_funcs() if script_args.citynav_reward == "released" else citynav_reward_funcs()
     if training_args.reward_weights is None:
         training_args.reward_weights = weights
     probe = {}  # mean reward of the same prompts at each stage: what the run learned, whatever it trains on
@@ -154,12 +175,15 @@ def main(script_args, training_args, model_args):
         print(note)
 
     column = training_args.difficulty_column
+    if training_args.curriculum == "uniform" and column not in dataset.column_names:
+        training_args.difficulty_column = None  # uniform draws ignore difficulty: there is nothing to score
     needs_difficulty = training_args.curriculum not in ("none", "uniform") and column not in dataset.column_names
     if needs_difficulty and script_args.score_difficulty:  # SA-DE once, before training
         scorer, scorer_processor = model, processor
         if script_args.difficulty_model is not None:  # e.g. the base Qwen2.5-VL-7B for every row, as published
             scorer, scorer_processor, _ = load_vision_model(
-                dataclasses.replace(model_args, model_name_or_path=script_args.difficulty_model)
+                dataclasses.replace(model_args, model_name_or_path=script_args.difficulty_model),
+                max_pixels=script_args.max_pixels,
             )
         dataset = score_dataset(
             DifficultyEstimator(scorer.eval(), scorer_processor),
@@ -249,7 +273,7 @@ def main(script_args, training_args, model_args):
         if trainer.curriculum_sampler is not None and trainer.curriculum_sampler.has_difficulty:
             scaled = trainer.curriculum_sampler.timeline.at(trainer.state.global_step).values
         elif column in dataset.column_names:
-            scaled = scale_difficulties(dataset[column], training_args.curriculum_difficulty_scale)
+            scaled = scale_difficulties(dataset[column], trainer.curriculum_difficulty_scale)
         report = write_report(
             Path(training_args.output_dir) / "report",
             trainer.state.log_history,

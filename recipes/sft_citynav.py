@@ -1,7 +1,7 @@
 """The paper's SFT warm start on CityNav (TRL SFTTrainer; LoRA with --use_peft), before GRPO.
 
     accelerate launch recipes/sft_citynav.py                      # embedded default: tiny model, synthetic city
-    accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/sft_citynav.py \
+    accelerate launch --config_file recipes/accelerate_configs/zero3.yaml recipes/sft_citynav.py \
         --config recipes/configs/Qwen2.5-VL-7B-Instruct/sft/config_citynav.yaml --citynav_root /data/citynav
 
 Rows are the map image and the paper's prompt, answered by a templated reasoning trace that names the landmark
@@ -18,7 +18,7 @@ from pathlib import Path
 from embedded_default import with_embedded_default
 from trl import ModelConfig, SFTConfig, SFTTrainer, TrlParser
 
-from citynav.pipeline import CityNavTrainingArguments, peft_config_for, training_inputs
+from citynav.pipeline import CityNavTrainingArguments, peft_config_for, save_run_settings, training_inputs
 from citynav.report import PIPELINE_ONLY_NOTE
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "sft" / "config_citynav.yaml"
@@ -50,6 +50,7 @@ class SFTCityNavArguments(CityNavTrainingArguments):
 def main(script_args, training_args, model_args):
     task = "sft_completion" if script_args.sft_loss == "response" else "sft"
     _, dataset, model, processor, tiny = training_inputs(script_args, model_args, training_args.output_dir, task)
+    save_run_settings(script_args, training_args.output_dir)  # its evaluation (and RL from it) reads these back
     if tiny:
         print(PIPELINE_ONLY_NOTE)
     trainer = SFTTrainer(
@@ -82,6 +83,7 @@ def main(script_args, training_args, model_args):
             merged = Path(training_args.output_dir) / "merged"
             trainer.accelerator.unwrap_model(trainer.model).merge_and_unload().save_pretrained(merged)
             processor.save_pretrained(merged)
+            save_run_settings(script_args, merged)
             print(f"Merged the adapter into its base: {merged}")
     return trainer
 

@@ -1,10 +1,11 @@
-# GRPO on CityNav with Qwen2.5-VL-3B-Instruct: the paper's Random baseline (uniform chunks), as the released code ran it (README,
-# "Reproducing the paper"): raw SA-DE scale, LoRA on every language-model linear layer, linear LR
-# decay, per-sequence loss normalisation, the released code's map resolution and prompt, FlightGPT's
-# evaluation protocol (uniform draws ignore the difficulty: no SA-DE is scored).
-# The paper's RL hyperparameters: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step;
-# FlightGPT's 4 generations, LoRA r64 / alpha 128, bf16, gradient checkpointing, ZeRO-2, beta 0.04,
-# 512 completion tokens, temperature 1.
+# GRPO on CityNav with Qwen2.5-VL-3B-Instruct: the paper's Random baseline (uniform chunks), as the released code (FlightGPT /
+# Uavln/SA-GCS) ran it; every difference from our defaults is a row of the README's "Reproducing the paper":
+# raw SA-DE scale, LoRA on every linear layer outside the vision tower (lm_head included), linear LR decay,
+# per-sequence loss, the plain k3 KL (no importance-ratio correction), top_k 50 sampling, the released map
+# resolution, prompt and reward, FlightGPT's evaluation protocol (and its 2,000-token budget) (uniform draws ignore the difficulty: no SA-DE is scored).
+# The paper's RL hyperparameters: lr 1e-5, mu0 0, sigma 0.3, 2,000 steps, 2 prompts per step; FlightGPT's
+# 4 generations, LoRA r64 / alpha 128 / dropout 0.05, bf16, gradient checkpointing, ZeRO-2, beta 0.04, 512
+# completion tokens, temperature 1. 2 prompts per step = per_device_train_batch_size 4 x 2 GPUs / 4 generations.
 #   accelerate launch --config_file recipes/accelerate_configs/zero2.yaml recipes/grpo_citynav.py \
 #       --config recipes/configs/Qwen2.5-VL-3B-Instruct/grpo/config_uniform.yaml --citynav_root /data/citynav
 model_name_or_path: Qwen/Qwen2.5-VL-3B-Instruct
@@ -14,7 +15,7 @@ use_peft: true
 lora_r: 64
 lora_alpha: 128
 lora_dropout: 0.05
-lora_scope: language_model_linear   # every LM linear layer, MLP included; the vision tower stays frozen
+lora_scope: all_linear_but_vision   # every linear layer outside the vision tower, lm_head included
 output_dir: outputs/Qwen2.5-VL-3B-Instruct/grpo-uniform-released
 bf16: true
 gradient_checkpointing: true
@@ -29,6 +30,8 @@ num_generations: 4
 max_completion_length: 512
 temperature: 1.0
 beta: 0.04
+use_bias_correction_kl: false      # the released trainer's plain k3 KL (TRL 1.20 defaults to true)
+top_k: 50                           # the released GenerationConfig(temperature=1) keeps transformers' top_k=50
 loss_type: grpo                     # per-sequence normalisation, as the released trainer
 epsilon: 0.2
 logging_steps: 10
@@ -37,6 +40,6 @@ save_steps: 250
 report_to: tensorboard
 max_pixels: 16032016              # the released code's budget: the whole block at ~0.1 m/px
 eval_splits: [val_seen, val_unseen, test_unseen]
-eval_max_new_tokens: 512
 prompt: released                    # the released training data's wording
-eval_protocol: flightgpt            # FlightGPT's released evaluation
+eval_protocol: flightgpt            # FlightGPT's released evaluation (its 2,000-token budget)
+citynav_reward: released            # the released reward: integer-only first-match patterns, [0, 0] scored
