@@ -90,6 +90,7 @@ PLACE_NAMES = [
     "Fire Station",
     "Green Dragon Inn",
 ]
+MIN_SIZE_M, MAX_SIZE_M = 60.0, 1000.0
 PARK_NAMES = ["Victoria Park", "Jubilee Gardens", "Christ's Pieces", "Parker's Piece", "Midsummer Common"]
 
 
@@ -283,7 +284,8 @@ class CityGenerator:
     def _name_landmarks(self) -> None:
         rng = self.rng
         buildings = [o for o in self.objects if o.object_type == "building"]
-        count = min(len(buildings), max(4, len(buildings) // 5))
+        # a fifth of the buildings are named landmarks, at most one per place name (names stay unique on a map)
+        count = min(len(buildings), max(4, len(buildings) // 5), len(PLACE_NAMES))
         names = list(rng.permutation(PLACE_NAMES))
         for obj in (buildings[i] for i in rng.choice(len(buildings), size=count, replace=False)):
             obj.name = str(names.pop())
@@ -520,8 +522,11 @@ def synthesize(out_dir, seed: int = 0, num_maps: int = 2, episodes_per_map: int 
         raise ValueError(
             f"Need at least one map and one episode per map, got {num_maps} maps x {episodes_per_map} episodes."
         )
-    if size_m < 60:
-        raise ValueError(f"size_m must be at least 60 m to hold roads and blocks, got {size_m}.")
+    if not MIN_SIZE_M <= size_m <= MAX_SIZE_M:
+        raise ValueError(
+            f"size_m must lie in [{MIN_SIZE_M:g}, {MAX_SIZE_M:g}] m (roads and blocks need {MIN_SIZE_M:g} m; the "
+            f"official blocks are ~400 m, and a larger map's 10 px/m raster would not fit in memory), got {size_m}."
+        )
     root = Path(out_dir)
     for sub in ("citynav", "cityrefer", "rgbd"):
         (root / sub).mkdir(parents=True, exist_ok=True)

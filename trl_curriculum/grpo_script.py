@@ -133,6 +133,8 @@ def main(script_args, training_args, model_args, dataset_args):
     )
     if training_args.push_to_hub:
         trainer.push_to_hub(dataset_name=script_args.dataset_name)
+    if hasattr(trainer, "end"):  # transformers >= 5.18: finish the trackers and the process group, as `trl grpo`
+        trainer.end()
     return trainer
 
 
@@ -156,4 +158,6 @@ def run(argv: list[str]) -> None:
     parser = TrlParser(
         (GRPOScriptArguments, CurriculumGRPOConfig, ModelConfig, DatasetMixtureConfig), prog="trl-curriculum grpo"
     )
-    main(*parser.parse_args_and_config(argv, fail_with_unknown_args=False))
+    # An unknown --config key is an error, like an unknown flag (a typo such as `curriculm: gaussian` would
+    # otherwise train with curriculum='none' without a word).
+    main(*parser.parse_args_and_config(argv, fail_with_unknown_args=True))
