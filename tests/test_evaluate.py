@@ -98,7 +98,12 @@ def test_flightgpt_protocol_counts_as_flightgpt_did(city_root, tmp_path):
     shutil.copytree(city_root, root)
     path = root / "citynav" / "citynav_val_unseen.json"
     records = json.loads(path.read_text())
-    records[0]["trajectory"] = records[0]["trajectory"] + [records[0]["trajectory"][-1]] * 501  # 501+ actions
+    # episode 0: a 4.4 km loop before it heads for the target, 500+ teacher actions; episode 1: 600 recorded poses on the spot, which
+    # the released generator's teacher flies in a handful of actions: kept (poses are not what it counts)
+    first = records[0]["trajectory"][0]
+    east, north_east = [first[0] + 1300.0, *first[1:]], [first[0] + 1300.0, first[1] + 1300.0, *first[2:]]
+    records[0]["trajectory"] = [first, east, north_east] + records[0]["trajectory"]  # a loop, never retraced
+    records[1]["trajectory"] = records[1]["trajectory"] + [records[1]["trajectory"][-1]] * 600
     path.write_text(json.dumps(records))
     data = Root(root)
     calls = []
@@ -159,3 +164,18 @@ def test_an_unknown_protocol_or_prompt_is_refused(city_root):
         evaluate(CityNav(city_root), "val_seen", OraclePolicy(), protocol="lenient")
     with pytest.raises(ValueError, match="Unknown prompt 'short'"):
         evaluate(CityNav(city_root), "val_seen", OraclePolicy(), prompt="short")
+
+
+def test_the_teacher_counts_actions_as_the_released_generator():
+    from citynav.geometry import Pose
+    from citynav.teacher import interpolated_path, teacher_action_count
+
+    # 50 m straight ahead along +x: forward at x = 0, 5, ..., 45 (at 45 the end is 5 m away, not < 5), then STOP
+    assert teacher_action_count(Pose(0.0, 0.0, 7.0, 0.0), [(0, 0, 3), (50, 0, 3)], altitude_m=60.0, limit=500) == 11
+    # facing away (yaw pi): the teacher turns six times by 30 degrees before flying 10 forwards
+    turned = teacher_action_count(Pose(0.0, 0.0, 60.0, 3.14159), [(0, 0, 60), (50, 0, 60)], 60.0, limit=500)
+    assert turned == 11 + 6
+    path = interpolated_path([(0, 0, 0), (12, 0, 0), (12, 0.5, 0)])  # kept only > 5 m from the last kept point
+    assert [tuple(p) for p in path.round(2)] == [(0, 0, 0), (12.0, 0, 0)]  # 4.996 m and 0.5 m: too near
+    far = [(0, 0, 60), (3000, 0, 60)]
+    assert teacher_action_count(Pose(0.0, 0.0, 60.0, 0.0), far, 60.0, limit=500) == 501  # counting stops past it

@@ -165,6 +165,40 @@ def test_eval_recipe_with_the_oracle(tmp_path):
         ]
     )
     assert "| baseline: oracle | " in out and "100.00" in out
+    assert "protocol strict: 0 episode(s) dropped" in (tmp_path / "report" / "metrics.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--max_new_tokens", "0"], "--max_new_tokens must be an integer >= 1"),
+        (["--max_new_tokens", "-5"], "--max_new_tokens must be an integer >= 1"),
+        (["--metres_per_pixel", "nan"], "--metres_per_pixel must be a finite number > 0"),
+        (["--metres_per_pixel", "-1"], "--metres_per_pixel must be a finite number > 0"),
+        (["--splits", "val_sen"], r"No episodes for split\(s\) \['val_sen'\].*the splits there are"),
+    ],
+)
+def test_eval_recipe_refuses_settings_that_would_mean_nothing(tmp_path, flags, message):
+    import eval_citynav
+
+    args, model_args = TrlParser((eval_citynav.EvalCityNavArguments, ModelConfig)).parse_args_and_config(
+        ["--policy", "oracle", "--output_dir", str(tmp_path), "--synth_episodes", "4", *flags]
+    )
+    with pytest.raises(ValueError, match=message):
+        eval_citynav.main(args, model_args)
+    assert not (tmp_path / "report").exists()
+
+
+def test_eval_recipe_refuses_to_replace_an_earlier_report(tmp_path):
+    import eval_citynav
+
+    parser = TrlParser((eval_citynav.EvalCityNavArguments, ModelConfig))
+    base = ["--policy", "oracle", "--output_dir", str(tmp_path), "--synth_episodes", "4", "--limit", "1"]
+    eval_citynav.main(*parser.parse_args_and_config(base + ["--splits", "val_seen"]))
+    report = (tmp_path / "report" / "metrics.md").read_text()
+    with pytest.raises(FileExistsError, match="already holds an earlier evaluation's report"):
+        eval_citynav.main(*parser.parse_args_and_config(base + ["--splits", "val_unseen"]))
+    assert (tmp_path / "report" / "metrics.md").read_text() == report
 
 
 def test_two_process_tiny_recipe_completes(tmp_path):
@@ -217,7 +251,11 @@ def test_every_config_parses_into_the_right_dataclasses(path):
         if stage == "grpo":
             assert training.curriculum == path.stem.removeprefix("config_").removesuffix("_ours")
             released = not path.stem.endswith("_ours")  # the released setup; _ours: our choices
-            assert (script.lora_scope == "language_model_linear") == released
+            assert (script.lora_scope == "all_linear_but_vision") == released
+            # the released trainer's plain k3 KL and its GenerationConfig's top_k 50; TRL's defaults otherwise
+            assert training.use_bias_correction_kl == (not released) and training.top_k == (50 if released else 0)
+            assert (script.citynav_reward == "released") == released
+            assert script.eval_max_new_tokens in ((None,) if released else (None, 512))  # the protocol's budget
             assert (training.lr_scheduler_type == "linear") == released and (script.prompt == "released") == released
             assert (script.eval_protocol == "flightgpt") == released and (training.loss_type == "grpo") == released
             if training.curriculum != "uniform":
@@ -227,7 +265,10 @@ def test_every_config_parses_into_the_right_dataclasses(path):
             assert (training.learning_rate, training.max_steps, training.num_generations) == (1e-5, 2000, 4)
             assert training.curriculum_sigma == 0.3 and training.curriculum_mu0 == 0.0 and training.beta == 0.04
         else:
-            assert (training.learning_rate, training.num_train_epochs) == (2e-5, 2)
+            released = not path.stem.endswith("_ours")  # FlightGPT's LLaMA-Factory SFT; _ours: the paper's lr
+            assert training.learning_rate == (5e-5 if released else 2e-5) and training.num_train_epochs == 2
+            assert model.lora_dropout == (0.0 if released else 0.05) and (script.prompt == "released") == released
+            assert script.max_pixels == (16032016 if released else 1003520)
             assert script.lora_scope == "language_model_linear" and script.merge_adapter
             assert script.sft_loss == "response"
             assert training.per_device_train_batch_size * training.gradient_accumulation_steps * 2 == 16
@@ -274,6 +315,20 @@ def test_trl_curriculum_grpo_runs_two_steps_on_a_local_dataset(tmp_path, capsys)
     )
     assert "Trained 2 steps with curriculum='gaussian'" in capsys.readouterr().out
     assert (tmp_path / "out" / "model.safetensors").exists()
+
+
+def test_trl_curriculum_grpo_refuses_an_unknown_config_key(tmp_path, capsys):
+    data = tmp_path / "data.jsonl"
+    data.write_text("\n".join(json.dumps({"prompt": f"{i} +", "difficulty": i / 8}) for i in range(8)))
+    config = tmp_path / "config.yaml"
+    config.write_text("curriculm: gaussian\n")  # misspelled: it would train with curriculum='none'
+    with pytest.raises(SystemExit):
+        trl_curriculum_main(
+            ["grpo", "--config", str(config), "--model_name_or_path", "m", "--dataset_name", str(data)]
+            + ["--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--output_dir", str(tmp_path)]
+            + ["--use_cpu", "true"]
+        )
+    assert "Unknown arguments from config file: ['--curriculm', 'gaussian']" in capsys.readouterr().err
 
 
 def test_trl_curriculum_grpo_names_a_bad_reward(tmp_path, capsys):
@@ -358,6 +413,8 @@ def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
         names = list(weights.keys())
     assert any(".mlp.gate_proj.lora_A" in n for n in names)  # the LM's MLP is trained, as FlightGPT does
     assert not any("visual" in n for n in names)  # the vision tower stays frozen
+    assert not any("lm_head" in n for n in names)  # LLaMA-Factory's `lora_target: all` leaves lm_head out
+    assert json.loads((sft / "merged" / "citynav_run.json").read_text())["max_pixels"] == 1024 * 1024
     grpo = [
         sys.executable,
         str(RECIPES / "grpo_citynav.py"),
@@ -392,48 +449,63 @@ def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
     assert (tmp_path / "from-merged" / "model.safetensors").exists()
 
 
-def test_paper_table_dry_run_lists_nine_rows_with_distinct_folders(capsys):
-    sys.path.insert(0, str(RECIPES))
+def test_paper_table_dry_run_lists_every_row_at_its_training_resolution(capsys):
     import paper_table
 
     paper_table.main(["--dry-run", "--citynav_root", "/data/citynav"])
     out = capsys.readouterr().out
-    grpo = [line for line in out.splitlines() if "grpo_citynav.py" in line]
+    lines = out.splitlines()
+    grpo = [line for line in lines if "grpo_citynav.py" in line]
     folders = {line.split("--output_dir ")[1].split()[0] for line in grpo}
-    assert len(grpo) == 9 and len(folders) == 9 and "# 9 rows" in out
-    assert sum("sft/config_citynav.yaml" in line for line in out.splitlines()) == 1
+    assert len(grpo) == 9 and len(folders) == 9 and all("/released/" in f for f in folders)
+    assert "# 9 rows trained; 9 GRPO, 63 sweep, 13 evaluate; 86 commands" in out
+    assert sum("sft/config_citynav.yaml" in line for line in lines) == 1
     assert all("config_" in line and "_ours" not in line for line in grpo)  # the released setup by default
-    assert sum("--model_name_or_path outputs/paper_table/sft-7B/merged" in line for line in grpo) == 3
+    assert sum("--model_name_or_path outputs/paper_table/released/sft-7B/merged" in line for line in grpo) == 3
+    evaluations = [line for line in lines if "eval_citynav.py" in line]
+    assert len(evaluations) == 63 + 13
+    assert all("--protocol flightgpt" in line and "--overwrite" not in line for line in evaluations)
+    # every model evaluated at the resolution it trains at (the released configs': 16,032,016 px)
+    assert all("--max_pixels 16032016" in line for line in evaluations if "--policy random" not in line)
+    assert all("eval-flightgpt" in line or "sweep-flightgpt" in line for line in evaluations)
     assert out.count("checkpoint-250 ") == 9  # the SR-vs-step sweep, every 250 steps on Test-Unseen
+    assert any("--policy random" in line for line in evaluations)  # the paper's Random row
+    base = [line for line in evaluations if "Qwen2.5-VL-7B-Instruct-base/eval" in line]
+    assert base and "--model_name_or_path Qwen/Qwen2.5-VL-7B-Instruct" in base[0] and "--prompt released" in base[0]
+    paper_table.main(["--dry_run", "--citynav_root", "/data/citynav", "--setup", "ours"])
+    ours = capsys.readouterr().out
+    assert "/ours/" in ours and "--protocol strict" in ours and "--max_pixels 1003520" in ours
+    assert "config_citynav_ours.yaml" in ours and "--prompt released" not in ours
 
 
-def test_paper_table_runs_end_to_end_on_the_tiny_model(tmp_path):
-    run(
-        [
-            sys.executable,
-            str(RECIPES / "paper_table.py"),
-            "--tiny",
-            "--max_steps",
-            "2",
-            "--eval_every",
-            "1",
-            "--out",
-            str(tmp_path),
-        ],
-        timeout=1800,
-    )
-    table = (tmp_path / "table.md").read_text()
-    rows = [line for line in table.splitlines() if line.startswith("| Qwen2.5-VL")]
-    assert len(rows) == 9 and all(" / -" not in row for row in rows)  # every cell: published / measured
-    assert "| Qwen2.5-VL-7B-SFT + RL (SA-GCS) | 59.68 / " in table
+def test_paper_table_tiny_plan_follows_the_run_it_sweeps(capsys):
+    import paper_table
+
+    paper_table.main(["--tiny", "--dry-run"])  # the tiny config trains 30 steps: no checkpoint at 250
+    assert "0 sweep" in capsys.readouterr().out
+    paper_table.main(["--tiny", "--dry-run", "--eval-every", "10"])
+    out = capsys.readouterr().out
+    assert "9 GRPO, 18 sweep, 13 evaluate" in out and "strict protocol" in out
+
+
+def test_paper_table_runs_end_to_end_on_the_tiny_model_and_resumes(tmp_path):
+    command = [sys.executable, str(RECIPES / "paper_table.py"), "--tiny", "--max_steps", "2", "--eval_every", "1"]
+    command += ["--out", str(tmp_path)]
+    run(command, timeout=1800)
+    table = (tmp_path / "released" / "table-strict.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith(("| Qwen2.5-VL", "| Random"))]
+    assert len(rows) == 13 and all(" / -" not in row for row in rows)  # every cell: published / measured
+    assert "| Qwen2.5-VL-7B-SFT + RL (SA-GCS) | 59.68 / " in table and "| GPT-4o | 155.80 / - |" in table
     for row in paper_table_rows():
-        assert (tmp_path / row / "sweep" / "step-1" / "summary_test_unseen.json").exists()
-        assert (tmp_path / row / "eval" / "summary_val_seen.json").exists()
-    assert (tmp_path / "sr_vs_step.png").stat().st_size > 5000
+        assert (tmp_path / "released" / row / "eval-strict" / "summary_val_seen.json").exists()
+        if row.endswith(("uniform", "naive", "gaussian")):
+            assert (tmp_path / "released" / row / "sweep-strict" / "step-1" / "summary_test_unseen.json").exists()
+    assert (tmp_path / "released" / "sr_vs_step-strict.png").stat().st_size > 5000
+    again = run(command, timeout=600)  # everything is there: every step skipped, nothing replaced
+    assert again.count("(done: skipped)") == again.count("\n# ") - 1
 
 
 def paper_table_rows():
-    sys.path.insert(0, str(RECIPES))
     import paper_table
 
     return [row.folder for row in paper_table.ROWS]

@@ -155,3 +155,12 @@ def test_released_protocol_attends_from_the_description_alone_at_half_size(setup
     assert not np.allclose(values, paper)  # a different protocol, a different score
     with pytest.raises(ValueError, match="Unknown SA-DE protocol 'mixed'"):
         score_dataset(estimator, dataset, protocol="mixed")
+
+
+@pytest.mark.parametrize("mu0", ["nan", "5", "-3"])
+def test_plot_refuses_a_mean_outside_the_difficulty_axis(setup, tmp_path, capsys, mu0):
+    _, dataset, _ = setup
+    dataset.add_column("hardness", [0.1 * i for i in range(len(dataset))]).save_to_disk(str(tmp_path / "ds"))
+    with pytest.raises(SystemExit):
+        main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p"), "--mu0", mu0])
+    assert "must be a number in [0, 1]" in capsys.readouterr().err and not (tmp_path / "p").exists()

@@ -1,0 +1,75 @@
+"""What the CityNav recipes chain (``citynav.pipeline``): the processor sees the map in the frame the prompt's
+coordinates are in, an evaluation reads back the resolution its model trained at, and the LoRA scopes train what
+the released code trains."""
+
+import json
+
+import pytest
+from factory import tiny_vlm
+from trl import ModelConfig
+
+from citynav.data import CityNav
+from citynav.pipeline import (
+    LORA_SCOPES,
+    CityNavDataArguments,
+    evaluation_settings,
+    load_vision_model,
+    peft_config_for,
+    save_run_settings,
+)
+from citynav.render import render_episode
+
+
+def test_the_processor_takes_the_rendered_map_in_its_own_frame(city_root, vlm_cache):
+    _, _, path = tiny_vlm(vlm_cache)  # its processor caps images at 64 visual tokens (50,176 px)
+    data = CityNav(city_root)
+    episode = data.episodes("val_seen").episodes[0]
+    budget = 160_000
+    image = render_episode(data, episode, max_pixels=budget).image
+    height, width = image.shape[:2]
+    for max_pixels, agrees in ((budget, True), (None, False)):
+        _, processor, _ = load_vision_model(ModelConfig(model_name_or_path=str(path)), max_pixels=max_pixels)
+        _, grid_h, grid_w = processor.image_processor(images=[image], return_tensors="pt")["image_grid_thw"][
+            0
+        ].tolist()
+        seen_h, seen_w = grid_h * 14, grid_w * 14  # the pixels the model sees
+        within_grid = abs(seen_h - height) < 28 and abs(seen_w - width) < 28  # Qwen's 28-px patch grid
+        assert within_grid == agrees, (max_pixels, (seen_w, seen_h), (width, height))
+    # without the run's budget the processor shrinks the map to its own cap (about sqrt(50176 / 160000) = 0.56 of
+    # each side): the prompt's pixel coordinates (the rendered frame) would no longer be the model's
+    assert seen_w < 0.6 * width
+
+
+def test_an_evaluation_reads_back_the_resolution_its_model_trained_at(tmp_path):
+    args = CityNavDataArguments(max_pixels=16032016, prompt="released")
+    save_run_settings(args, tmp_path / "run", eval_protocol="flightgpt")
+    checkpoint = tmp_path / "run" / "checkpoint-250"
+    checkpoint.mkdir()
+    for model in (tmp_path / "run", checkpoint):
+        values, origin = evaluation_settings({"max_pixels": None, "metres_per_pixel": None, "prompt": None}, model)
+        assert values == {"max_pixels": 16032016, "metres_per_pixel": None, "prompt": "released"}
+        assert "max_pixels=16032016 (as trained" in origin
+    values, origin = evaluation_settings({"max_pixels": 1003520, "metres_per_pixel": None, "prompt": None}, checkpoint)
+    assert values["max_pixels"] == 1003520 and "max_pixels=1003520 (given)" in origin
+    values, origin = evaluation_settings({"max_pixels": None, "prompt": None}, "Qwen/Qwen2.5-VL-7B-Instruct")
+    assert values["max_pixels"] == 1024 * 1024 and "(default)" in origin  # a model no recipe trained
+    (tmp_path / "run" / "citynav_run.json").write_text("{torn")
+    with pytest.raises(ValueError, match="citynav_run.json cannot be read"):
+        evaluation_settings({}, checkpoint)
+
+
+@pytest.mark.parametrize(
+    "scope, lm_head, mlp",
+    [("all_linear_but_vision", True, True), ("language_model_linear", False, True), ("attention", False, False)],
+)
+def test_lora_scopes_train_what_their_code_trains(vlm_cache, scope, lm_head, mlp):
+    from peft import get_peft_model
+
+    model, _, _ = tiny_vlm(vlm_cache)
+    config = peft_config_for(ModelConfig(use_peft=True, lora_r=2, lora_alpha=4), scope)
+    assert config.target_modules == LORA_SCOPES[scope]
+    names = [n for n, _ in get_peft_model(model, config).named_parameters() if "lora_A" in n]
+    assert names and not any("visual" in n for n in names)  # the vision tower stays frozen in every scope
+    assert any("lm_head" in n for n in names) == lm_head  # the released GRPO trainer's find_all_linear_names
+    assert any("mlp.gate_proj" in n for n in names) == mlp
+    json.dumps(config.to_dict(), default=str)  # the adapter's config saves
