@@ -177,6 +177,12 @@ def _score_pass_rate(args, dataset):
     )
 
 
+def _real_model(args) -> None:
+    from .pretrained import real_model_path
+
+    print(real_model_path(args.name, cache_dir=args.cache_dir))
+
+
 def _plot(args) -> None:
     from .plots import plot_difficulty_distribution, plot_sampling_drift, scheduled_mus
     from .scales import scale_difficulties, validate_difficulties
@@ -340,6 +346,17 @@ def parser() -> CommandParser:
         "--power", type=positive_float, default=0.5, help="exponent of the power schedule (default: 0.5)"
     )
 
+    real = add_command(
+        commands,
+        "real-model",
+        _real_model,
+        help="print the folder of a real pretrained model shipped as GGUF in a registry package (built on first use)",
+    )
+    real.add_argument("--name", default="smollm2-135m-instruct", help="which model (default: smollm2-135m-instruct)")
+    real.add_argument(
+        "--cache_dir", default=None, help="where the folder goes (default: $TRL_CURRICULUM_CACHE or ~/.cache/...)"
+    )
+
     commands.add_parser(
         "grpo", add_help=False, help="TRL's `trl grpo` script with the curriculum flags (trl-curriculum grpo --help)"
     )
@@ -359,7 +376,7 @@ def main(argv=None) -> None:
     args = parser().parse_command(argv)
     try:
         args.run(args)
-    except (FileNotFoundError, ValueError) as error:
+    except (FileNotFoundError, ValueError, ImportError) as error:
         print(f"trl-curriculum {args.command}: {error}", file=sys.stderr)
         raise SystemExit(2) from None
 

@@ -138,7 +138,7 @@ def main(script_args, training_args, model_args, dataset_args):
     return trainer
 
 
-def run(argv: list[str]) -> None:
+def run(argv: list[str]):
     from trl import DatasetMixtureConfig, ModelConfig, TrlParser
     from trl.scripts.grpo import GRPOScriptArguments
 
@@ -160,4 +160,4 @@ def run(argv: list[str]) -> None:
     )
     # An unknown --config key is an error, like an unknown flag (a typo such as `curriculm: gaussian` would
     # otherwise train with curriculum='none' without a word).
-    main(*parser.parse_args_and_config(argv, fail_with_unknown_args=True))
+    return main(*parser.parse_args_and_config(argv, fail_with_unknown_args=True))
