@@ -98,8 +98,8 @@ def test_flightgpt_protocol_counts_as_flightgpt_did(city_root, tmp_path):
     shutil.copytree(city_root, root)
     path = root / "citynav" / "citynav_val_unseen.json"
     records = json.loads(path.read_text())
-    # episode 0: a 4.4 km loop before it heads for the target, 500+ teacher actions; episode 1: 600 recorded poses on the spot, which
-    # the released generator's teacher flies in a handful of actions: kept (poses are not what it counts)
+    # episode 0: a 4.4 km loop before it heads for the target, 500+ teacher actions; episode 1: 600 recorded poses
+    # on the spot, which the released generator's teacher flies in a handful of actions: kept (it counts actions)
     first = records[0]["trajectory"][0]
     east, north_east = [first[0] + 1300.0, *first[1:]], [first[0] + 1300.0, first[1] + 1300.0, *first[2:]]
     records[0]["trajectory"] = [first, east, north_east] + records[0]["trajectory"]  # a loop, never retraced

@@ -1,4 +1,4 @@
-"""FlightGPT's released reward and answer parsing (``citynav.released_rewards``) on hand-computed cases, beside ours."""
+"""FlightGPT's released reward and answer parsing (``citynav.released_rewards``), hand-computed, beside ours."""
 
 import math
 

@@ -321,6 +321,11 @@ class CurriculumTrainerMixin:
     """Adds a curriculum sampler to a TRL trainer that samples in ``RepeatSampler``'s layout (GRPO, RLOO)."""
 
     def __init__(self, *args, **kwargs):
+        config = kwargs.get("args", args[2] if len(args) > 2 else None)  # (model, reward_funcs, args, ...)
+        if getattr(config, "use_vllm", False) and getattr(config, "vllm_mode", None) == "colocate":
+            from .vllm_cpu import keep_weights_reloadable
+
+            keep_weights_reloadable()  # a CPU vLLM would otherwise refuse TRL's first weight sync (vllm_cpu.py)
         super().__init__(*args, **kwargs)
         self.curriculum_sampler: CurriculumSampler | None = None
         self.curriculum_tracker: RewardTracker | None = None
