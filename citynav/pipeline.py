@@ -232,7 +232,7 @@ def warm_start_tiny(
     from transformers import AutoModelForImageTextToText, AutoProcessor
     from trl import SFTConfig, SFTTrainer
 
-    from trl_curriculum.offline import TINY_VL_CACHE
+    from trl_curriculum.offline import TINY_VL_CACHE, save_folder
 
     settings = [model.name_or_path, args_key(script_args), steps, learning_rate, seed]
     key = hashlib.sha256(json.dumps(settings, default=str).encode()).hexdigest()[:16]
@@ -268,11 +268,8 @@ def warm_start_tiny(
             trainer.train()
             losses = [h["loss"] for h in trainer.state.log_history if "loss" in h]
             print(f"Warm start: SFT loss {losses[0]:.3f} -> {losses[-1]:.3f}")
-            partial = path.with_name(path.name + ".partial")
-            trainer.model.save_pretrained(partial)
-            processor.save_pretrained(partial)
-            shutil.rmtree(path, ignore_errors=True)
-            partial.rename(path)
+            shutil.rmtree(path, ignore_errors=True)  # a half-written folder of an older version
+            save_folder(path, trainer.model, processor)
             shutil.rmtree(work, ignore_errors=True)
     return AutoModelForImageTextToText.from_pretrained(path), AutoProcessor.from_pretrained(path)
 
@@ -442,10 +439,14 @@ def reward_probe(
     finally:
         model.train(was_training)
     columns = {name: [value for value in probe[name] for _ in range(samples)] for name in probe.column_names}
-    out, total = {}, 0.0
+    out, per_completion = {}, [0.0] * len(completions)
     for func, weight in zip(reward_funcs, reward_weights):
-        values = [v for v in func(completions, **columns) if v is not None]
+        values = [0.0 if v is None else float(v) for v in func(completions, **columns)]
         out[func.__name__] = sum(values) / max(len(values), 1)
-        total += weight * out[func.__name__]
-    out["reward"] = total
+        per_completion = [t + weight * v for t, v in zip(per_completion, values)]
+    out["reward"] = sum(per_completion) / max(len(per_completion), 1)
+    # each prompt's mean total reward: stages compare prompt by prompt (paired), with a standard error
+    out["per_prompt"] = [
+        sum(per_completion[i : i + samples]) / samples for i in range(0, len(per_completion), samples)
+    ]
     return out

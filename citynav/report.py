@@ -63,6 +63,14 @@ def training_summary(log_history: list[dict], curriculum_steps: dict | None) -> 
     return summary
 
 
+def paired_change(before, after) -> str:
+    """``mean ± s.e.`` of the per-prompt change between two probe stages (the same prompts: paired)."""
+    if not before or not after or len(before) != len(after) or len(before) < 2:
+        return "n/a"
+    diffs = np.asarray(after, dtype=np.float64) - np.asarray(before, dtype=np.float64)
+    return f"{diffs.mean():+.3f} ± {diffs.std(ddof=1) / np.sqrt(diffs.size):.3f}"
+
+
 def write_report(
     out_dir,
     log_history: list[dict],
@@ -119,16 +127,18 @@ def write_report(
                 lines.append(f"| {key} (exact, per step) | first {values[0]:.3f} | - | {values[-1]:.3f} |")
         lines.append("")
     if probe:
-        names = list(next(iter(probe.values())))
+        names = [n for n in next(iter(probe.values())) if n != "per_prompt"]
         lines += [
             "## Reward probe: the same prompts at each stage (sampled as in training)",
             "",
-            "| stage | " + " | ".join(names) + " |",
-            "|---|" + "---|" * len(names),
+            "| stage | " + " | ".join(names) + " | change vs the stage before (paired, ± s.e. over prompts) |",
+            "|---|" + "---|" * (len(names) + 1),
         ]
-        lines += [
-            f"| {stage} | " + " | ".join(f"{values[n]:.3f}" for n in names) + " |" for stage, values in probe.items()
-        ]
+        previous = None
+        for stage, values in probe.items():
+            change = "-" if previous is None else paired_change(previous.get("per_prompt"), values.get("per_prompt"))
+            lines.append(f"| {stage} | " + " | ".join(f"{values[n]:.3f}" for n in names) + f" | {change} |")
+            previous = values
         lines.append("")
     plots = {}
     if "reward" in summary:

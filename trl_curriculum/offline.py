@@ -149,6 +149,20 @@ AutoProcessor.register(OfflineTinyVLConfig, OfflineQwen2_5_VLProcessor)
 TINY_VL_CACHE = Path(os.environ.get("TRL_CURRICULUM_CACHE", Path.home() / ".cache" / "trl_curriculum"))
 
 
+def save_folder(path, *parts) -> Path:
+    """``save_pretrained`` every part (model, tokenizer, processor) into ``path`` as a whole: written beside it
+    and renamed, so a crash leaves no half folder, and a process that finished first wins."""
+    path = Path(path)
+    partial = path.with_name(path.name + f".partial-{os.getpid()}")
+    for part in parts:
+        part.save_pretrained(partial)
+    try:
+        partial.rename(path)
+    except OSError:  # another process finished first: use its copy
+        shutil.rmtree(partial, ignore_errors=True)
+    return path
+
+
 def build_vl_processor(tokenizer: PreTrainedTokenizerFast, max_image_tokens: int = 256) -> OfflineQwen2_5_VLProcessor:
     """The processor of the tiny VLM: Qwen2-VL's image processor (14 px patches, 2x2 merge: one visual token per
     28 x 28 px) capped at ``max_image_tokens`` visual tokens per image."""
@@ -235,14 +249,7 @@ def tiny_vl(corpus: Iterable[str], cache_dir=None, max_image_tokens: int = 256, 
     if not (path / "config.json").exists():
         tokenizer = build_tokenizer(corpus, vocab_size=1024)
         processor = build_vl_processor(tokenizer, max_image_tokens)
-        model = build_vl_model(tokenizer, seed=seed, **model_kwargs)
-        partial = path.with_name(path.name + f".partial-{os.getpid()}")
-        model.save_pretrained(partial)
-        processor.save_pretrained(partial)
-        try:
-            partial.rename(path)
-        except OSError:  # another process finished first: use its copy
-            shutil.rmtree(partial, ignore_errors=True)
+        save_folder(path, build_vl_model(tokenizer, seed=seed, **model_kwargs), processor)
     processor = AutoProcessor.from_pretrained(path)
     model = Qwen2_5_VLForConditionalGeneration.from_pretrained(path)
     return model, processor, path

@@ -16,12 +16,10 @@ else in the project knows where a model came from.
 from __future__ import annotations
 
 import importlib.util
-import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from .offline import TINY_VL_CACHE
+from .offline import TINY_VL_CACHE, save_folder
 
 
 @dataclass(frozen=True)
@@ -84,12 +82,4 @@ def convert_gguf(source_dir, gguf_file: str, out_dir) -> Path:
     model = AutoModelForCausalLM.from_config(config)
     model.load_state_dict(quantized.state_dict())
     model.generation_config = quantized.generation_config
-    out_dir = Path(out_dir)
-    partial = out_dir.with_name(out_dir.name + f".partial-{os.getpid()}")
-    model.save_pretrained(partial)
-    tokenizer.save_pretrained(partial)
-    try:
-        partial.rename(out_dir)
-    except OSError:  # another process finished first: use its copy
-        shutil.rmtree(partial, ignore_errors=True)
-    return out_dir
+    return save_folder(out_dir, model, tokenizer)
