@@ -178,9 +178,15 @@ def setup_folder(args) -> Path:
     return Path(args.out) / args.setup
 
 
+def selected_rows(args) -> list[Row]:
+    """The rows ``--rows`` names (their folder names), in the paper's order; all of them by default."""
+    return [row for row in ROWS if not args.rows or row.folder in args.rows]
+
+
 def plan(args) -> list[Step]:
-    """Every step of the campaign, in order."""
+    """Every step of the campaign (of the ``--rows`` it runs), in order."""
     out = setup_folder(args)
+    rows = selected_rows(args)
     launch = [sys.executable] if args.tiny else shlex.split(args.launcher)
     steps: list[Step] = []
     root = args.citynav_root
@@ -200,15 +206,16 @@ def plan(args) -> list[Step]:
         else []
     )
     sft_argv = [str(HERE / "sft_citynav.py"), "--config", str(_sft_config(args)), "--output_dir", str(sft)]
-    steps.append(
-        Step("SFT warm start (7B)", launch + sft_argv + tiny_peft + data + limit, sft / "merged" / "config.json")
-    )
+    if any(row.start == "sft" for row in rows):
+        steps.append(
+            Step("SFT warm start (7B)", launch + sft_argv + tiny_peft + data + limit, sft / "merged" / "config.json")
+        )
     evaluate = [sys.executable, str(HERE / "eval_citynav.py"), "--citynav_root", root, "--protocol", protocol]
     if args.tiny:
         evaluate += ["--limit", "1"]
     if args.overwrite:
         evaluate += ["--overwrite", "true"]
-    for row in ROWS:
+    for row in rows:
         folder = out / row.folder
         results = folder / f"eval-{protocol}"
         final = [evaluate[0], *evaluate[1:], "--splits", *SPLITS, "--output_dir", str(results)]
@@ -352,6 +359,15 @@ def main(argv=None):
         "--launcher",
         default="accelerate launch --config_file recipes/accelerate_configs/zero2.yaml",
         help="how the training scripts start (default: 2 GPUs, ZeRO-2, as FlightGPT's GRPO)",
+    )
+    parser.add_argument(
+        "--rows",
+        nargs="+",
+        default=None,
+        choices=[row.folder for row in ROWS],
+        metavar="ROW",
+        help="run only these rows, by folder name (" + ", ".join(row.folder for row in ROWS) + "); the table "
+        "still lists every row, '-' where nothing was measured (default: all)",
     )
     parser.add_argument("--tiny", action="store_true", help="every row on the embedded tiny model, on CPU")
     parser.add_argument("--dry_run", action="store_true", help="print every command and stop")

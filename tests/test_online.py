@@ -24,9 +24,11 @@ def test_tracker_ema_by_step_and_nan_rewards_are_ignored():
     assert tracker.through_key(1) == 2 and len(tracker.pending) == 1
     meta, arrays = tracker.state_dict()
     restored = RewardTracker(5, weight=0.5)
-    restored.load_state_dict(meta, arrays)
+    restored.load_state_dict(meta, arrays, last_chunk_max=1)
     np.testing.assert_allclose(restored.ema_through(9), before)
     assert restored.last_chunk == 1
+    with pytest.raises(ValueError, match="last_chunk"):  # a chunk the checkpoint's steps never generated
+        RewardTracker(5, weight=0.5).load_state_dict(meta, arrays, last_chunk_max=0)
 
 
 def test_blend_and_normalise():

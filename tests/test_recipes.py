@@ -98,7 +98,8 @@ def test_grpo_citynav_embedded_default_end_to_end(tmp_path, vlm_cache):
     assert "check that the pipeline works end to end, not that the method does" in out
     assert f"SA-DE scored by {scorer} (released protocol)" in out
     progress = (tmp_path / "difficulty" / "difficulty_progress.jsonl").read_text().splitlines()
-    assert {json.loads(line)["target_source"] for line in progress} == {"description"}
+    assert "job" in json.loads(progress[0])  # the cache names the job it continues
+    assert {json.loads(line)["target_source"] for line in progress[1:]} == {"description"}
     report = tmp_path / "report"
     metrics = json.loads((report / "metrics.json").read_text())
     for split in ("val_seen", "val_unseen"):
@@ -414,7 +415,7 @@ def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
     assert any(".mlp.gate_proj.lora_A" in n for n in names)  # the LM's MLP is trained, as FlightGPT does
     assert not any("visual" in n for n in names)  # the vision tower stays frozen
     assert not any("lm_head" in n for n in names)  # LLaMA-Factory's `lora_target: all` leaves lm_head out
-    assert json.loads((sft / "merged" / "citynav_run.json").read_text())["max_pixels"] == 1024 * 1024
+    assert json.loads((sft / "merged" / "citynav_run.json").read_text())["max_pixels"] == 224 * 224  # the tiny config's
     grpo = [
         sys.executable,
         str(RECIPES / "grpo_citynav.py"),
@@ -486,29 +487,52 @@ def test_paper_table_tiny_plan_follows_the_run_it_sweeps(capsys):
     paper_table.main(["--tiny", "--dry-run", "--eval-every", "10"])
     out = capsys.readouterr().out
     assert "9 GRPO, 18 sweep, 13 evaluate" in out and "strict protocol" in out
+    paper_table.main(["--tiny", "--dry-run", "--rows", "random-actions", "Qwen2.5-VL-3B-Instruct-base-naive"])
+    out = capsys.readouterr().out
+    assert "1 GRPO, 0 sweep, 2 evaluate" in out and "SFT warm start" not in out  # no row starts from the SFT
+    with pytest.raises(SystemExit):
+        paper_table.main(["--tiny", "--dry-run", "--rows", "qwen-7b"])
+    assert "invalid choice: 'qwen-7b'" in capsys.readouterr().err
 
 
 def test_paper_table_runs_end_to_end_on_the_tiny_model_and_resumes(tmp_path):
+    # one row of each kind (the random baseline, a model without RL, SFT + GRPO with its sweep): the full plan is
+    # the dry runs' above, and every row runs the same commands as one of these
+    measured = ["random-actions", "Qwen2.5-VL-7B-Instruct-base", "Qwen2.5-VL-7B-Instruct-sft-gaussian"]
     command = [sys.executable, str(RECIPES / "paper_table.py"), "--tiny", "--max_steps", "2", "--eval_every", "1"]
-    command += ["--out", str(tmp_path)]
+    command += ["--out", str(tmp_path), "--rows", *measured]
     run(command, timeout=1800)
     table = (tmp_path / "released" / "table-strict.md").read_text()
-    rows = [line for line in table.splitlines() if line.startswith(("| Qwen2.5-VL", "| Random"))]
-    assert len(rows) == 13 and all(" / -" not in row for row in rows)  # every cell: published / measured
+    cells = {}
+    for line in table.splitlines():
+        name = line.split(" | ")[0].removeprefix("| ")
+        if name in paper_table_row_names():
+            cells[paper_table_rows()[paper_table_row_names().index(name)]] = line
+    assert len(cells) == 13  # every row of the paper's table is listed, measured or not
+    for folder, line in cells.items():
+        if folder in measured:  # every cell: published / measured
+            assert " / -" not in line
+            assert (tmp_path / "released" / folder / "eval-strict" / "summary_val_seen.json").exists()
+        else:
+            assert line.count(" / -") == 12 and not (tmp_path / "released" / folder).exists()
     assert "| Qwen2.5-VL-7B-SFT + RL (SA-GCS) | 59.68 / " in table and "| GPT-4o | 155.80 / - |" in table
-    for row in paper_table_rows():
-        assert (tmp_path / "released" / row / "eval-strict" / "summary_val_seen.json").exists()
-        if row.endswith(("uniform", "naive", "gaussian")):
-            assert (tmp_path / "released" / row / "sweep-strict" / "step-1" / "summary_test_unseen.json").exists()
+    sweep = tmp_path / "released" / measured[-1] / "sweep-strict" / "step-1" / "summary_test_unseen.json"
+    assert sweep.exists()
     assert (tmp_path / "released" / "sr_vs_step-strict.png").stat().st_size > 5000
     again = run(command, timeout=600)  # everything is there: every step skipped, nothing replaced
-    assert again.count("(done: skipped)") == again.count("\n# ") - 1
+    assert again.count("(done: skipped)") == again.count("\n# ") - 1 == 7
 
 
 def paper_table_rows():
     import paper_table
 
     return [row.folder for row in paper_table.ROWS]
+
+
+def paper_table_row_names():
+    import paper_table
+
+    return [row.name for row in paper_table.ROWS]
 
 
 def test_response_only_sft_puts_the_loss_on_the_answer(city_root, vlm_cache, tmp_path):
