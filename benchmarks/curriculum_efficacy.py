@@ -323,6 +323,7 @@ def summarise(results: list[dict], setting, args) -> tuple[str, dict]:
         cells = [
             mean_sd(summary[arm]["final_reward"]),
             mean_sd(summary[arm]["final_hard_reward"]),
+            mean_se(summary[arm]["final_minus_uniform"]) if arm != "uniform" else "-",
             mean_sd(summary[arm]["area"]),
             mean_se(summary[arm]["area_minus_uniform"]) if arm != "uniform" else "-",
             reached_cell(summary[arm]["steps_to_threshold"], per_step),
@@ -334,10 +335,11 @@ def summarise(results: list[dict], setting, args) -> tuple[str, dict]:
         ]
         rows.append(f"| {arm} | " + " | ".join(cells) + " |")
     header = (
-        f"| arm | final {setting.metric} | hardest level | curve mean (area) | area - uniform (paired, ± s.e.) | "
+        f"| arm | final {setting.metric} | hardest level | final - uniform (paired, ± s.e.) | curve mean (area) | "
+        "area - uniform (paired, ± s.e.) | "
         f"completions to {setting.threshold} (seeds) | completions to uniform's final (seeds) | "
         "x uniform's completions to it (paired) | frac_reward_zero_std | zero-spread cut vs uniform (± s.e.) | "
-        "scoring completions |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        "scoring completions |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
     )
     return header + "\n" + "\n".join(rows), summary
 

@@ -415,7 +415,8 @@ def test_sft_adapter_and_merged_model_both_start_grpo(tmp_path):
     assert any(".mlp.gate_proj.lora_A" in n for n in names)  # the LM's MLP is trained, as FlightGPT does
     assert not any("visual" in n for n in names)  # the vision tower stays frozen
     assert not any("lm_head" in n for n in names)  # LLaMA-Factory's `lora_target: all` leaves lm_head out
-    assert json.loads((sft / "merged" / "citynav_run.json").read_text())["max_pixels"] == 224 * 224  # the tiny config's
+    # the tiny SFT config trains at 224 x 224 and the merged model says so
+    assert json.loads((sft / "merged" / "citynav_run.json").read_text())["max_pixels"] == 224 * 224
     grpo = [
         sys.executable,
         str(RECIPES / "grpo_citynav.py"),
