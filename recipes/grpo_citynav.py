@@ -22,7 +22,8 @@ from accelerate import PartialState
 from embedded_default import with_embedded_default
 from trl import ModelConfig, TrlParser
 
-from citynav.evaluate import PROTOCOLS, HFPolicy
+from citynav.data import SPLITS
+from citynav.evaluate import BASELINES, PROTOCOLS, HFPolicy
 from citynav.pipeline import (
     CityNavTrainingArguments,
     evaluate_baselines,
@@ -63,7 +64,10 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
 
     eval_splits: list[str] = field(
         default_factory=lambda: ["val_seen", "val_unseen", "test_unseen"],
-        metadata={"help": "Splits evaluated in closed loop after training."},
+        metadata={
+            "help": "Splits evaluated in closed loop after training (one of train_seen, val_seen, val_unseen, "
+            "test_unseen each; `none` on the command line, [] in YAML: no evaluation)."
+        },
     )
     eval_limit: int | None = field(default=None, metadata={"help": "Only the first N episodes of each split."})
     score_difficulty: bool = field(
@@ -103,7 +107,10 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     )
     eval_baselines: list[str] = field(
         default_factory=lambda: ["random", "landmark"],
-        metadata={"help": "Baselines evaluated on the same episodes, as rows beside the model's (empty: none)."},
+        metadata={
+            "help": "Baselines evaluated on the same episodes, as rows beside the model's (random, landmark, "
+            "oracle; `none` on the command line, [] in YAML: none)."
+        },
     )
     citynav_reward: str = field(
         default="ours",
@@ -126,6 +133,21 @@ class GRPOCityNavArguments(CityNavTrainingArguments):
     tiny_warm_start_learning_rate: float = field(
         default=3e-3, metadata={"help": "Embedded default only: learning rate of the warm start."}
     )
+
+    def __post_init__(self):
+        # checked before any work: a misspelt name would otherwise end the run after training, its report unwritten
+        self.eval_splits = _names(self.eval_splits, SPLITS, "eval_splits")
+        self.eval_baselines = _names(self.eval_baselines, tuple(BASELINES), "eval_baselines")
+
+
+def _names(values: list[str], known: tuple[str, ...], what: str) -> list[str]:
+    """The list a flag names, ``none`` (or a literal ``[]``, which a command line cannot otherwise say) as empty;
+    an unknown name is refused with the known ones."""
+    values = [] if list(values) in (["none"], ["[]"]) else list(values)
+    unknown = [v for v in values if v not in known]
+    if unknown:
+        raise ValueError(f"{what}: unknown name(s) {unknown}; known: {', '.join(known)} (or none).")
+    return values
 
 
 def main(script_args, training_args, model_args):

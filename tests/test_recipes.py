@@ -560,3 +560,15 @@ def test_response_only_sft_puts_the_loss_on_the_answer(city_root, vlm_cache, tmp
     answer = len(processor.tokenizer(datasets["sft_completion"][0]["completion"][0]["content"])["input_ids"])
     assert labelled["sft"] > 3 * labelled["sft_completion"]  # the whole conversation vs the answer
     assert answer <= labelled["sft_completion"] <= answer + 3 and labelled["sft_completion"] < total / 3
+
+
+def test_grpo_recipe_checks_its_evaluation_names_before_training():
+    import grpo_citynav
+
+    # a misspelt name used to end the run after training, its report unwritten
+    with pytest.raises(ValueError, match=r"eval_baselines: unknown name\(s\) \['randm'\]; known: oracle, landmark"):
+        grpo_citynav.GRPOCityNavArguments(eval_baselines=["random", "randm"])
+    with pytest.raises(ValueError, match=r"eval_splits: unknown name\(s\) \['val_sen'\]"):
+        grpo_citynav.GRPOCityNavArguments(eval_splits=["val_sen"])
+    quiet = grpo_citynav.GRPOCityNavArguments(eval_splits=["none"], eval_baselines=["[]"])  # a command line's empty
+    assert quiet.eval_splits == [] and quiet.eval_baselines == []
