@@ -63,12 +63,27 @@ def training_summary(log_history: list[dict], curriculum_steps: dict | None) -> 
     return summary
 
 
-def paired_change(before, after) -> str:
-    """``mean ± s.e.`` of the per-prompt change between two probe stages (the same prompts: paired)."""
+def paired_change(before, after) -> tuple[float, float] | None:
+    """``(mean, standard error)`` of the per-prompt change between two probe stages (the same prompts: paired);
+    None without per-prompt values for at least two prompts."""
     if not before or not after or len(before) != len(after) or len(before) < 2:
-        return "n/a"
+        return None
     diffs = np.asarray(after, dtype=np.float64) - np.asarray(before, dtype=np.float64)
-    return f"{diffs.mean():+.3f} ± {diffs.std(ddof=1) / np.sqrt(diffs.size):.3f}"
+    return float(diffs.mean()), float(diffs.std(ddof=1) / np.sqrt(diffs.size))
+
+
+def probe_reading(before: str, after: str, change: tuple[float, float]) -> str:
+    """One sentence on whether the paired change between two probe stages is told apart from noise (two
+    standard errors)."""
+    mean, error = change
+    told = abs(mean) > 2 * error
+    verdict = (
+        "beyond two standard errors"
+        if told
+        else "within two standard errors of zero: this run does not show a change (one smaller than "
+        f"{2 * error:.2f} cannot be told from sampling noise with this many prompts and samples)"
+    )
+    return f"From '{before}' to '{after}' the probe's reward changed by {mean:+.3f} ± {error:.3f}, {verdict}."
 
 
 def write_report(
@@ -134,12 +149,19 @@ def write_report(
             "| stage | " + " | ".join(names) + " | change vs the stage before (paired, ± s.e. over prompts) |",
             "|---|" + "---|" * (len(names) + 1),
         ]
-        previous = None
+        previous, change = None, None
         for stage, values in probe.items():
-            change = "-" if previous is None else paired_change(previous.get("per_prompt"), values.get("per_prompt"))
-            lines.append(f"| {stage} | " + " | ".join(f"{values[n]:.3f}" for n in names) + f" | {change} |")
-            previous = values
+            change = (
+                None if previous is None else paired_change(previous[1].get("per_prompt"), values.get("per_prompt"))
+            )
+            cell = "-" if previous is None else "n/a" if change is None else f"{change[0]:+.3f} ± {change[1]:.3f}"
+            lines.append(f"| {stage} | " + " | ".join(f"{values[n]:.3f}" for n in names) + f" | {cell} |")
+            if change is not None:
+                reading = probe_reading(previous[0], stage, change)
+            previous = (stage, values)
         lines.append("")
+        if change is not None:
+            lines += [reading, ""]  # the last stage's: what the run's own training did
     plots = {}
     if "reward" in summary:
         curves = {"total reward": summary["reward"]["values"]}

@@ -40,3 +40,19 @@ def test_non_finite_trajectories_are_rejected_with_a_reason(bad):
         episode_metrics(path((0, 0), (bad, 0), (95, 0)), (100.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="Target .* is not finite"):
         episode_metrics(path((0, 0)), (bad, 0.0, 0.0))
+
+
+def test_report_probe_pairs_the_stages_and_reads_the_last_change(tmp_path):
+    from citynav.report import write_report
+
+    def stage(per_prompt):
+        return {"reward": sum(per_prompt) / len(per_prompt), "per_prompt": per_prompt}
+
+    probe = {"before GRPO": stage([1.0, 2.0, 1.5, 0.5]), "after GRPO": stage([1.2, 2.1, 1.4, 0.9])}
+    text = (write_report(tmp_path, [], [], "t", probe=probe) / "metrics.md").read_text()
+    # per prompt +0.2, +0.1, -0.1, +0.4: mean +0.150, s.e. 0.2082 / 2 = 0.104
+    assert "| after GRPO | 1.400 | +0.150 ± 0.104 |" in text
+    assert "From 'before GRPO' to 'after GRPO' the probe's reward changed by +0.150 ± 0.104, within two" in text
+    probe["after GRPO"] = stage([2.0, 3.0, 2.4, 1.6])  # +1.0, +1.0, +0.9, +1.1: told apart from noise
+    text = (write_report(tmp_path, [], [], "t", probe=probe) / "metrics.md").read_text()
+    assert "changed by +1.000 ± 0.041, beyond two standard errors." in text
