@@ -36,4 +36,4 @@ eval_splits: [val_seen, val_unseen]
 eval_limit: 8
 eval_max_new_tokens: 160
 eval_baselines: [random, landmark]
-reward_probe_rows: 16          # the same 16 prompts, 4 samples each, before and after GRPO
+reward_probe_rows: 32          # the same 32 prompts, 4 samples each, at each stage (paired change ± s.e.)
