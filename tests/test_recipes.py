@@ -283,7 +283,7 @@ def test_trl_curriculum_grpo_runs_two_steps_on_a_local_dataset(tmp_path, capsys)
     rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
     data = tmp_path / "data.jsonl"
     data.write_text("\n".join(json.dumps(r) for r in rows))
-    trl_curriculum_main(
+    status = trl_curriculum_main(
         [
             "grpo",
             "--model_name_or_path",
@@ -316,6 +316,7 @@ def test_trl_curriculum_grpo_runs_two_steps_on_a_local_dataset(tmp_path, capsys)
     )
     assert "Trained 2 steps with curriculum='gaussian'" in capsys.readouterr().out
     assert (tmp_path / "out" / "model.safetensors").exists()
+    assert status is None  # the console script runs sys.exit(main()): anything else is printed and exits 1
 
 
 def test_trl_curriculum_grpo_refuses_an_unknown_config_key(tmp_path, capsys):

@@ -369,7 +369,8 @@ def main(argv=None) -> None:
         from .grpo_script import run
 
         try:
-            return run(argv[1:])
+            run(argv[1:])  # the trainer is not returned: a console script exits with sys.exit(main())
+            return
         except (FileNotFoundError, ValueError) as error:
             print(f"trl-curriculum grpo: {error}", file=sys.stderr)
             raise SystemExit(2) from None
