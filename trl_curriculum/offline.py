@@ -149,13 +149,16 @@ AutoProcessor.register(OfflineTinyVLConfig, OfflineQwen2_5_VLProcessor)
 TINY_VL_CACHE = Path(os.environ.get("TRL_CURRICULUM_CACHE", Path.home() / ".cache" / "trl_curriculum"))
 
 
-def save_folder(path, *parts) -> Path:
-    """``save_pretrained`` every part (model, tokenizer, processor) into ``path`` as a whole: written beside it
-    and renamed, so a crash leaves no half folder, and a process that finished first wins."""
+def save_folder(path, *parts, files: dict[str, str] | None = None) -> Path:
+    """``save_pretrained`` every part (model, tokenizer, processor), and write ``files`` (name -> text), into
+    ``path`` as a whole: written beside it and renamed, so a crash leaves no half folder, and a process that
+    finished first wins."""
     path = Path(path)
     partial = path.with_name(path.name + f".partial-{os.getpid()}")
     for part in parts:
         part.save_pretrained(partial)
+    for name, text in (files or {}).items():
+        (partial / name).write_text(text)
     try:
         partial.rename(path)
     except OSError:  # another process finished first: use its copy
