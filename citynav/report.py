@@ -149,18 +149,19 @@ def write_report(
             "| stage | " + " | ".join(names) + " | change vs the stage before (paired, ± s.e. over prompts) |",
             "|---|" + "---|" * (len(names) + 1),
         ]
-        previous, change = None, None
+        previous, reading = None, None
         for stage, values in probe.items():
             change = (
-                None if previous is None else paired_change(previous[1].get("per_prompt"), values.get("per_prompt"))
+                None
+                if previous is None
+                else paired_change(probe[previous].get("per_prompt"), values.get("per_prompt"))
             )
             cell = "-" if previous is None else "n/a" if change is None else f"{change[0]:+.3f} ± {change[1]:.3f}"
             lines.append(f"| {stage} | " + " | ".join(f"{values[n]:.3f}" for n in names) + f" | {cell} |")
-            if change is not None:
-                reading = probe_reading(previous[0], stage, change)
-            previous = (stage, values)
+            reading = None if change is None else probe_reading(previous, stage, change)
+            previous = stage
         lines.append("")
-        if change is not None:
+        if reading is not None:
             lines += [reading, ""]  # the last stage's: what the run's own training did
     plots = {}
     if "reward" in summary:

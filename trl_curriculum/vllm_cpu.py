@@ -12,9 +12,9 @@ anyway. Not a tied-embedding or a version-pair problem: any model, any TRL relea
 ``keep_weights_reloadable()`` swaps that dispatch for one that keeps each layer's own parameter and computes
 with it as it is at call time (``torch.nn.functional.linear``): updates land where vLLM and TRL expect them,
 generation sees them at once, at the price of the prepacked kernels' speed. It must run in the process that
-builds the engine, before it is built; ``CurriculumGRPOTrainer`` calls it for colocate mode on a CPU vLLM, and
-``trl-curriculum vllm-serve`` (TRL's ``trl vllm-serve`` with this applied in each engine process) for server
-mode. On a GPU build it does nothing.
+builds the engine, before it is built; ``CurriculumGRPOTrainer`` calls it for colocate mode. Server mode does not
+run on the CPU build at all (its CLI fails at start; README, "vLLM"), so nothing applies it there. On a GPU
+build it does nothing.
 """
 
 from __future__ import annotations
