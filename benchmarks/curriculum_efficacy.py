@@ -61,6 +61,10 @@ BASE_ARMS = {
     # the model-aware arms with no difficulty column: Jeffreys' prior, only what training observes
     "learnability-no-column": {"curriculum": "learnability", "difficulty_column": None},
     "thompson-no-column": {"curriculum": "thompson", "difficulty_column": None},
+    # the column's prior worth 2 observations instead of the 8 samples it was estimated from: a test of the
+    # reading that the starting model's pass rates go stale faster than training revisits the prompts
+    "learnability-prior2": {"curriculum": "learnability", "curriculum_prior_strength": 2.0},
+    "thompson-prior2": {"curriculum": "thompson", "curriculum_prior_strength": 2.0},
 }
 
 

@@ -31,6 +31,15 @@ def test_tracker_ema_by_step_and_nan_rewards_are_ignored():
         RewardTracker(5, weight=0.5).load_state_dict(meta, arrays, last_chunk_max=0)
 
 
+def test_observations_out_of_step_order_are_refused():
+    # the log numbers observations in the order they arrive, and a state "through step s" is a prefix of them
+    tracker = RewardTracker(3)
+    tracker.observe(5, 0, [0], [1.0])
+    with pytest.raises(ValueError, match="step 3 came after one at step 5"):
+        tracker.observe(3, 1, [1], [1.0])
+    assert tracker.observe(5, 1, [1], [1.0])  # the same step again (gradient accumulation's chunks): in order
+
+
 def test_blend_and_normalise():
     np.testing.assert_allclose(blend(np.array([0.2, 0.8]), np.array([np.nan, 1.0]), 0.5), [0.2, 0.4])
     np.testing.assert_allclose(

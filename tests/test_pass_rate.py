@@ -3,6 +3,7 @@ paths (one pass over every row; observed rows plus the prior's structures), and 
 exactly and agree across ranks."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 
 import trl_curriculum.samplers as samplers
 from trl_curriculum.layout import ChunkLayout
+from trl_curriculum.observed_posterior import ObservedPosterior
 from trl_curriculum.online import PassRatePosterior, spread_probability
 from trl_curriculum.samplers import LearnabilitySampler, ThompsonSampler
 
@@ -64,6 +66,71 @@ def test_decay_forgets_earlier_outcomes_each_time_a_prompt_is_seen_again():
     rows, s, f = posterior.evidence_through(5)
     assert rows.tolist() == [1] and s.tolist() == [2.0] and f.tolist() == [4.0]
     assert posterior.through_key(0) == 1 and posterior.through_key(5) == 2
+
+
+def _observe_chunks(draw, chunks, delay):
+    """Draw, observe and fold chunks as the trainer does; outcomes are a function of (row, chunk) alone, some
+    groups with no scored completion. Returns the chunks' rows."""
+    picked = []
+    for chunk in chunks:
+        indices = draw.chunk_draw(0, chunk).indices
+        trials = np.where((indices + chunk) % 7 == 0, 0.0, 4.0)
+        successes = np.minimum(trials, (indices * 3 + chunk) % 5)
+        draw.posterior.observe(chunk, chunk, indices, successes, trials)
+        draw.posterior.fold(chunk - delay)
+        picked.append(indices.tolist())
+    return picked
+
+
+@pytest.mark.parametrize("cls", [LearnabilitySampler, ThompsonSampler])
+def test_the_posterior_carried_from_draw_to_draw_is_the_rebuilt_one_bit_for_bit(monkeypatch, cls):
+    monkeypatch.setattr(samplers, "_FULL_PASS_ROWS", 0)  # the path large datasets take
+    difficulty = np.random.default_rng(5).integers(0, 9, 400) / 8.0
+    draw = sampler(cls, 400, difficulty, prompts=8, strength=8.0, decay=0.8, update_delay_steps=2)
+    carried = None
+    for start in range(0, 240, 40):
+        _observe_chunks(draw, range(start, start + 40), delay=2)
+        step = start + 40
+        state = draw.posterior_at(step)
+        assert carried is None or state is carried  # carried forward, not rebuilt
+        carried = state
+        rebuilt = ObservedPosterior(draw.posterior, state.prior, draw.row_values, step - 2)
+        assert rebuilt is not state and 100 < state.rows.size < 400
+        for name in ("rows", "wins", "losses", "alpha", "beta", "group_counts"):
+            assert np.array_equal(getattr(state, name), getattr(rebuilt, name)), name
+        assert state.values.keys() == rebuilt.values.keys() and state.values
+        for name, values in state.values.items():
+            assert np.array_equal(values, rebuilt.values[name]), name
+        if cls is LearnabilitySampler:
+            assert np.array_equal(state.prior_weight, rebuilt.prior_weight)
+
+
+@pytest.mark.parametrize("cls", [LearnabilitySampler, ThompsonSampler])
+def test_a_sampler_restored_mid_stream_draws_what_the_running_one_draws(monkeypatch, cls):
+    # the running sampler carries its posterior forward; the restored one rebuilds it from the checkpoint
+    monkeypatch.setattr(samplers, "_FULL_PASS_ROWS", 0)
+    difficulty = np.random.default_rng(6).integers(0, 9, 400) / 8.0
+
+    def make():
+        return sampler(cls, 400, difficulty, prompts=8, strength=8.0, decay=0.8, update_delay_steps=2)
+
+    running = make()
+    _observe_chunks(running, range(100), delay=2)
+    meta, arrays = running.state_dict()
+    restored = make()
+    restored.load_state_dict(json.loads(json.dumps(meta)), arrays, completed_steps=100)
+    assert _observe_chunks(restored, range(100, 200), delay=2) == _observe_chunks(running, range(100, 200), delay=2)
+
+
+def test_bernoulli_positions_flag_each_row_with_the_probability_asked():
+    rng = np.random.default_rng(0)
+    counts = np.zeros(200)
+    for _ in range(5000):
+        positions = samplers._bernoulli_positions(200, 0.03, rng)
+        assert np.all(np.diff(positions) > 0) and (positions.size == 0 or 0 <= positions[0] <= positions[-1] < 200)
+        counts[positions] += 1
+    frequency = counts / 5000
+    assert abs(frequency.mean() - 0.03) < 0.002 and np.all(np.abs(frequency - 0.03) < 0.015)
 
 
 def _frequencies(draw_sampler, draws):
@@ -139,9 +206,12 @@ def test_thompson_picks_prompts_near_the_target(monkeypatch, path):
     assert len(set(draw.chunk_draw(0, 0).indices.tolist())) == 8  # distinct
 
 
-def test_thompsons_thinned_observed_rows_are_drawn_as_often_as_by_a_full_pass(monkeypatch):
+@pytest.mark.parametrize("thinning", ["one bound for all rows", "a bound per row"])
+def test_thompsons_thinned_observed_rows_are_drawn_as_often_as_by_a_full_pass(monkeypatch, thinning):
     # many observed rows with varied posteriors, and large prior groups near the target: a narrow window, so the
-    # sparse path thins the observed rows (flag, propose, accept) instead of sampling each one
+    # sparse path thins the observed rows (flag, propose, accept) instead of sampling each one; flagged by one
+    # probability for all rows then each row's own, or by each row's own directly
+    monkeypatch.setattr(samplers, "_THIN_COMMON_MAX", math.inf if thinning == "one bound for all rows" else 0.0)
     rng = np.random.default_rng(3)
     difficulty = np.repeat([0.2, 0.5, 0.8], 400)
     observed = rng.choice(difficulty.size, 300, replace=False)

@@ -51,6 +51,11 @@ class StepKeyedLog:
     def _record(self, step: int, chunk_key: int, *arrays) -> bool:
         if chunk_key <= self.last_chunk:
             return False
+        if self.pending and step < self.pending[-1][0]:
+            raise ValueError(
+                f"An observation at step {step} came after one at step {self.pending[-1][0]}: observations must "
+                "arrive in step order (chunks are generated in stream order)."
+            )
         self.last_chunk = int(chunk_key)
         self.pending.append((int(step), *(np.asarray(a, dtype=kind) for a, (_, kind) in zip(arrays, self.ARRAYS))))
         return True
@@ -64,8 +69,16 @@ class StepKeyedLog:
         return state
 
     def through_key(self, step: int) -> int:
-        """An id of ``state_through(step)``: how many observations it includes."""
+        """An id of ``state_through(step)``: how many observations it includes (observations arrive in step
+        order, so they are the first ones made)."""
         return self.folded + sum(1 for entry in self.pending if entry[0] <= step)
+
+    def observations(self, start: int, stop: int) -> list[tuple] | None:
+        """The arrays of observations ``start .. stop - 1`` (numbered in the order they were made), to carry a
+        state of key ``start`` forward to key ``stop``; None when some are folded already (or stop < start)."""
+        if start < self.folded or stop < start or stop > self.folded + len(self.pending):
+            return None
+        return [arrays for _, *arrays in self.pending[start - self.folded : stop - self.folded]]
 
     def fold(self, through_step: int) -> None:
         """Merge observations at steps <= ``through_step`` into the base (no future draw needs them apart)."""
@@ -202,6 +215,18 @@ def spread_probability(alpha, beta, group_size: int) -> np.ndarray:
     return np.clip(1.0 - all_pass - all_fail, 0.0, 1.0)
 
 
+def insert_sorted(array: np.ndarray, at: np.ndarray, values) -> np.ndarray:
+    """``np.insert(array, at, values)`` for a few non-decreasing positions ``at``: one concatenation of the
+    slices between them (about half ``np.insert``'s cost on the posterior's arrays, where it runs every chunk)."""
+    values = np.asarray(values, dtype=array.dtype).reshape(-1)
+    parts, start = [], 0
+    for i, position in enumerate(at.tolist()):
+        parts += [array[start:position], values[i : i + 1] if values.size > 1 else values]
+        start = position
+    parts.append(array[start:])
+    return np.concatenate(parts)
+
+
 class PassRatePosterior(StepKeyedLog):
     """Per-prompt Beta posterior of the pass rate, from the group rewards TRL gathers (no extra rollouts).
 
@@ -281,9 +306,15 @@ class PassRatePosterior(StepKeyedLog):
         self.rows, self.successes, self.failures = state
 
     def _apply(self, evidence, indices, successes, trials):
-        """One chunk's outcomes on top of ``evidence``: O(observed rows) copies, no sort (a chunk's prompts are
-        distinct, since draws are without replacement, and few)."""
         rows, wins, losses = evidence
+        return self.merge(rows, wins.copy(), losses.copy(), indices, successes, trials)[:3]
+
+    def merge(self, rows, wins, losses, indices, successes, trials):
+        """One chunk's outcomes on top of the sparse evidence ``(rows, wins, losses)``: ``wins`` and ``losses``
+        are updated in place where a row was observed before; rows seen for the first time are inserted in
+        order (new arrays). Returns ``(rows, wins, losses, at)``, ``at`` the positions in the old arrays where
+        the new rows went (``np.insert``'s). O(observed rows) copies, no sort (a chunk's prompts are distinct,
+        since draws are without replacement, and few)."""
         keep = trials > 0
         order = np.argsort(indices[keep], kind="stable")
         indices, successes = indices[keep][order], successes[keep][order]
@@ -292,15 +323,18 @@ class PassRatePosterior(StepKeyedLog):
         present = np.zeros(indices.size, dtype=bool)
         inside = at < rows.size
         present[inside] = rows[at[inside]] == indices[inside]
-        wins, losses = wins.copy(), losses.copy()
         hit = at[present]
         wins[hit] = self.decay * wins[hit] + successes[present]
         losses[hit] = self.decay * losses[hit] + failures[present]
         fresh = ~present
+        if not fresh.any():
+            return rows, wins, losses, at[fresh]
+        at = at[fresh]
         return (
-            np.insert(rows, at[fresh], indices[fresh]),
-            np.insert(wins, at[fresh], successes[fresh]),
-            np.insert(losses, at[fresh], failures[fresh]),
+            insert_sorted(rows, at, indices[fresh]),
+            insert_sorted(wins, at, successes[fresh]),
+            insert_sorted(losses, at, failures[fresh]),
+            at,
         )
 
     def evidence_through(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -31,6 +31,7 @@ from torch.utils.data import Sampler
 
 from .adaptive import AdaptiveMu
 from .layout import ChunkLayout
+from .observed_posterior import ObservedPosterior
 from .online import PassRatePosterior, RewardTracker, blend, spread_probability
 from .scales import scale_difficulties, validate_difficulties
 from .schedules import gaussian_log_weights, mu_at_step
@@ -495,6 +496,8 @@ class NaiveCurriculumSampler(CurriculumSampler):
 _FULL_PASS_ROWS = 1 << 16
 _DENSE_OBSERVED = 0.25
 _THOMPSON_GRID = 4096
+_CURVE_OFFSET = 2.0  # between prior groups' distance CDFs (values in [0, 1]) on the one axis they share
+_THIN_COMMON_MAX = 0.05  # above this flag probability, thinning every observed row with its own bound is cheaper
 
 
 @dataclass(frozen=True)
@@ -531,9 +534,9 @@ class PassRateSampler(CurriculumSampler):
 
     def __init__(self, layout, difficulty=None, *, posterior: PassRatePosterior, **kwargs):
         self.posterior = posterior
-        # One entry each, apart from the difficulty indexes: a new posterior every step must not evict the
-        # prior's structures (O(rows) to rebuild).
-        self._posterior_cache: tuple | None = None  # (through key, prior, (rows, alpha, beta))
+        # Kept apart from the difficulty indexes: a new posterior every step must not evict the prior's
+        # structures (O(rows) to rebuild).
+        self._observed: ObservedPosterior | None = None
         self._curves_cache: tuple | None = None  # (prior, Thompson's distance CDFs)
         super().__init__(layout, difficulty, **kwargs)
 
@@ -562,26 +565,29 @@ class PassRateSampler(CurriculumSampler):
         """A row's draw weight from its posterior ``Beta(alpha, beta)``, for curricula that draw by weight."""
         return None
 
-    def posterior_at(self, step: int) -> tuple[PriorIndex, np.ndarray, np.ndarray, np.ndarray]:
-        """``(prior, observed rows, their alpha, their beta)`` in force at ``step`` (sparse, sorted rows)."""
-        prior = self.prior_index(step)
-        through = step - self.update_delay_steps
-        key = self.posterior.through_key(through)
-        cache = self._posterior_cache
-        if cache is None or cache[0] != key or cache[1] is not prior:
-            rows, wins, losses = self.posterior.evidence_through(through)
-            cache = self._posterior_cache = (key, prior, (rows, prior.alpha0[rows] + wins, prior.beta0[rows] + losses))
-        return (prior, *cache[2])
+    def row_values(self, alpha: np.ndarray, beta: np.ndarray) -> dict[str, np.ndarray]:
+        """What the draw needs per observed row from its posterior, elementwise (kept up to date by
+        ``ObservedPosterior`` as rows change): the weight, for curricula that draw by weight."""
+        weight = self.weight(alpha, beta)
+        return {} if weight is None else {"weight": weight}
+
+    def posterior_at(self, step: int) -> ObservedPosterior:
+        """The observed rows' posterior in force at ``step`` (as of ``step - update_delay_steps``)."""
+        self._observed = ObservedPosterior.at(
+            self._observed, self.posterior, self.prior_index(step), self.row_values, step - self.update_delay_steps
+        )
+        return self._observed
 
     def full_alpha_beta(self, step: int) -> tuple[np.ndarray, np.ndarray]:
         """Every row's posterior parameters (O(rows): for small datasets and tests)."""
-        prior, rows, alpha, beta = self.posterior_at(step)
-        full_alpha, full_beta = prior.alpha0.copy(), prior.beta0.copy()
-        full_alpha[rows], full_beta[rows] = alpha, beta
+        observed = self.posterior_at(step)
+        full_alpha, full_beta = observed.prior.alpha0.copy(), observed.prior.beta0.copy()
+        full_alpha[observed.rows], full_beta[observed.rows] = observed.alpha, observed.beta
         return full_alpha, full_beta
 
     def describe(self, step, indices):
-        prior, rows, alpha, beta = self.posterior_at(step)
+        observed = self.posterior_at(step)
+        prior, rows, alpha, beta = observed.prior, observed.rows, observed.alpha, observed.beta
         a, b = prior.alpha0[indices].copy(), prior.beta0[indices].copy()
         at = np.searchsorted(rows, indices)
         seen = (at < rows.size) & (rows[np.minimum(at, max(rows.size - 1, 0))] == indices) if rows.size else at < 0
@@ -602,7 +608,7 @@ class PassRateSampler(CurriculumSampler):
     def load_state_dict(self, meta, arrays, completed_steps=None):
         super().load_state_dict(meta, arrays, completed_steps)
         self.posterior.load_state_dict(meta["posterior"], arrays, self.last_chunk_through(completed_steps))
-        self._posterior_cache = self._curves_cache = None
+        self._observed = self._curves_cache = None
 
 
 class LearnabilitySampler(PassRateSampler):
@@ -644,24 +650,25 @@ class LearnabilitySampler(PassRateSampler):
         return {**super().settings(), "floor": self.floor, "sharpness": self.sharpness}
 
     def draw(self, global_chunk, step, total_steps, rng):
-        prior, rows, alpha, beta = self.posterior_at(step)
+        observed = self.posterior_at(step)
+        prior, rows, weight = observed.prior, observed.rows, observed.values["weight"]
         k = self.layout.prompts_per_chunk
-        weight = self.weight(alpha, beta)
         if self._dense(rows.size):
             full = prior.weight0.copy()
             full[rows] = weight
             keys = np.log(full) + rng.gumbel(size=full.size)
             top = np.argpartition(-keys, k - 1)[:k]
             return top[np.argsort(-keys[top], kind="stable")], None
-        return self._sparse_draw(prior, rows, weight, k, rng), None
+        return self._sparse_draw(observed, k, rng), None
 
-    def _sparse_draw(self, prior: PriorIndex, rows: np.ndarray, weight: np.ndarray, k: int, rng) -> np.ndarray:
+    def _sparse_draw(self, observed: ObservedPosterior, k: int, rng) -> np.ndarray:
         """Sequential sampling without replacement from observed rows (their weights) and unobserved ones (their
         prior weights): one cumulative sum each, a drawn or observed row redrawn (rejection; k is small)."""
+        prior, rows, weight = observed.prior, observed.rows, observed.values["weight"]
         observed_cumulative = np.cumsum(weight)
         observed_total = float(observed_cumulative[-1]) if rows.size else 0.0
         observed_left = observed_total
-        prior_left = prior.cumulative0[-1] - prior.weight0[rows].sum()
+        prior_left = prior.cumulative0[-1] - observed.prior_weight.sum()
         picked: list[int] = []
         taken: set[int] = set()
         while len(picked) < k:
@@ -691,14 +698,17 @@ class ThompsonSampler(PassRateSampler):
 
     Large datasets never sample every row. Rows sharing a prior are exchangeable, so the k nearest thetas of a
     group of n unobserved rows are drawn as order statistics (the k smallest of n uniforms, mapped through the
-    inverse CDF of |theta - target|, tabulated on a grid of ``_THOMPSON_GRID`` points once per prior) and put
-    on k random rows of the group. Their k-th smallest distance r bounds the chunk: an observed row can only
-    enter it with |theta - target| < r, which with many rows is a narrow window. Each observed row is thinned
-    against the window exactly: flagged with probability ``width * M`` (M an upper bound of its Beta density
-    over the window: the density at the target, with Stirling's lower bound of log B, raised by the mean value
-    theorem over the window), then a uniform proposal in the window accepted with probability ``density / M``:
-    the accepted rows and their thetas are distributed exactly as the rows whose Thompson sample falls in the
-    window. Only the few flagged rows cost more than a few vector operations.
+    inverse CDF of |theta - target|, tabulated on a grid of ``_THOMPSON_GRID`` points once per prior). Their
+    k-th smallest distance r over all groups bounds the chunk: only the order statistics within r are put on
+    random rows of their groups, and an observed row can only enter with |theta - target| < r, which with many
+    rows is a narrow window. Each observed row is thinned against the window exactly: flagged with probability
+    ``width * M`` (M an upper bound of its Beta density over the window: the density at the target, with
+    Stirling's lower bound of log B, raised by the mean value theorem over the window), then a uniform proposal
+    in the window accepted with probability ``density / M``: the accepted rows and their thetas are distributed
+    exactly as the rows whose Thompson sample falls in the window. The flags are drawn in two stages when the
+    window is narrow: every row with one probability bounding all rows' (its positions found by geometric gaps,
+    so the cost follows the few flagged, not the observed rows), then each candidate kept with its own bound
+    over that one. The observed rows' density terms at the target are kept per row by ``ObservedPosterior``.
 
     Args:
         target (`float`, defaults to `0.5`): The pass rate aimed at, in (0, 1).
@@ -713,8 +723,15 @@ class ThompsonSampler(PassRateSampler):
         self.target = float(target)
         super().__init__(layout, difficulty, **kwargs)
 
+    def row_values(self, alpha, beta):
+        """The log of a lower bound of each row's Beta density at the target (``_observed_within``'s bound
+        starts there)."""
+        log_density = (alpha - 1.0) * math.log(self.target) + (beta - 1.0) * math.log1p(-self.target)
+        return {"log_at_target": log_density - _log_beta_lower(alpha, beta)}
+
     def draw(self, global_chunk, step, total_steps, rng):
-        prior, rows, alpha, beta = self.posterior_at(step)
+        observed = self.posterior_at(step)
+        prior, rows, alpha, beta = observed.prior, observed.rows, observed.alpha, observed.beta
         k = self.layout.prompts_per_chunk
         if self._dense(rows.size):
             full_alpha, full_beta = prior.alpha0.copy(), prior.beta0.copy()
@@ -722,19 +739,20 @@ class ThompsonSampler(PassRateSampler):
             distance = np.abs(rng.beta(full_alpha, full_beta) - self.target)
             top = np.argpartition(distance, k - 1)[:k]
             return top[np.argsort(distance[top], kind="stable")], None
-        grouped, row_ids = self._grouped_nearest(step, prior, rows, k, rng)
-        reach = float(np.partition(grouped, k - 1)[k - 1]) if grouped.size >= k else math.inf
-        near, near_rows = self._observed_within(step, rows, alpha, beta, reach, rng)
+        grouped, row_ids, reach = self._grouped_nearest(observed, k, rng)
+        near, near_rows = self._observed_within(observed, reach, rng)
         distance = np.concatenate([grouped, near])
         candidates = np.concatenate([row_ids, near_rows])
         top = np.argpartition(distance, k - 1)[:k]
         return candidates[top[np.argsort(distance[top], kind="stable")]], None
 
-    def _grouped_nearest(self, step, prior: PriorIndex, rows, k: int, rng) -> tuple[np.ndarray, np.ndarray]:
-        """``(|theta - target|, row)`` of the k nearest unobserved rows of every prior group, all groups at once:
-        order statistics of each group's free rows mapped through its distance CDF, put on random free rows."""
-        observed = np.bincount(prior.group_of_row[rows], minlength=prior.group_sizes.size)
-        free = prior.group_sizes - observed
+    def _grouped_nearest(self, observed: ObservedPosterior, k: int, rng) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(|theta - target|, row, reach)`` of the unobserved rows that can enter the chunk, all prior groups at
+        once: the k nearest of every group, as order statistics of its free rows mapped through its distance CDF;
+        of those, the ones within ``reach`` (the k-th smallest distance; inf when fewer) are put on random free
+        rows of their groups (the others cannot be among the chunk's k nearest)."""
+        prior = observed.prior
+        free = prior.group_sizes - observed.group_counts
         counts = np.minimum(k, free)
         active = np.flatnonzero(counts > 0)
         counts = counts[active]
@@ -747,16 +765,21 @@ class ThompsonSampler(PassRateSampler):
         running = np.cumsum(steps)
         running -= np.repeat(running[starts] - steps[starts], counts)
         uniforms = -np.expm1(running)
-        curves = self._distance_curves(step, prior)
-        distance = np.empty(group.size)
-        for g, start, count in zip(active.tolist(), starts.tolist(), counts.tolist()):
-            grid, cdf = curves[g]
-            distance[start : start + count] = np.interp(uniforms[start : start + count], cdf, grid)
-        return distance, _free_rows_of_groups(prior, active, counts, rows, rng)
+        cdfs, grids = self._distance_curves(prior)
+        distance = np.interp(uniforms + _CURVE_OFFSET * group, cdfs, grids)
+        if distance.size < k:
+            reach = math.inf
+        else:
+            reach = float(np.partition(distance, k - 1)[k - 1])
+            within = distance <= reach
+            distance, group = distance[within], group[within]
+        groups, counts = np.unique(group, return_counts=True)  # in group order, like the distances
+        return distance, _free_rows_of_groups(prior, groups, counts, observed.rows, rng), reach
 
-    def _observed_within(self, step, rows, alpha, beta, reach: float, rng) -> tuple[np.ndarray, np.ndarray]:
+    def _observed_within(self, observed: ObservedPosterior, reach: float, rng) -> tuple[np.ndarray, np.ndarray]:
         """``(|theta - target|, row)`` of the observed rows whose Thompson sample lies within ``reach`` of the
         target, drawn exactly (see the class docstring); all of them sampled directly when the window is wide."""
+        rows, alpha, beta = observed.rows, observed.alpha, observed.beta
         if rows.size == 0:
             return np.zeros(0), rows
         lo, hi = max(0.0, self.target - reach), min(1.0, self.target + reach)
@@ -767,28 +790,48 @@ class ThompsonSampler(PassRateSampler):
         # An upper bound of the log density over the window: its value at the target (with a lower bound of
         # log B, from Stirling's series) plus the window's half-width times the largest slope of the log
         # density there (|a - 1| / x + |b - 1| / (1 - x) at the window's worst end): the mean value theorem.
-        a1, b1 = alpha - 1.0, beta - 1.0
-        slope = np.abs(a1) / lo + np.abs(b1) / (1.0 - hi)
-        at_target = a1 * math.log(self.target) + b1 * math.log1p(-self.target) - _log_beta_lower(alpha, beta)
-        log_sup = at_target + reach * slope
-        bound = (hi - lo) * np.exp(log_sup)  # >= P(theta in the window)
-        certain = bound >= 1.0  # the window holds too much of its density to thin with one proposal
-        flagged = np.flatnonzero(~certain & (rng.random(rows.size) < bound))
-        x = lo + (hi - lo) * rng.random(flagged.size)
+        width, log_at_target = hi - lo, observed.values["log_at_target"]
+        # The same bound with every row's largest terms: one flag probability for all rows, so the few rows it
+        # flags are found by geometric gaps, not by a uniform per row, and only they get their own bound.
+        largest_slope = max(alpha.max() - 1.0, 1.0 - alpha.min()) / lo + max(beta.max() - 1.0, 1.0 - beta.min()) / (
+            1.0 - hi
+        )
+        common = width * math.exp(min(float(log_at_target.max()) + reach * largest_slope, 700.0))
+        if common < _THIN_COMMON_MAX:
+            common = max(common, 1e-9)  # a floor keeps the gaps finite; the second thinning stays exact
+            candidates = _bernoulli_positions(rows.size, common, rng)
+            log_sup = log_at_target[candidates] + reach * (
+                np.abs(alpha[candidates] - 1.0) / lo + np.abs(beta[candidates] - 1.0) / (1.0 - hi)
+            )
+            keep = rng.random(candidates.size) * common < width * np.exp(log_sup)
+            flagged, log_sup = candidates[keep], log_sup[keep]
+            direct = np.zeros(0, dtype=np.int64)
+        else:
+            slope = np.abs(alpha - 1.0) / lo + np.abs(beta - 1.0) / (1.0 - hi)
+            log_sup = log_at_target + reach * slope
+            bound = width * np.exp(log_sup)  # >= P(theta in the window)
+            certain = bound >= 1.0  # the window holds too much of its density to thin with one proposal
+            flagged = np.flatnonzero(~certain & (rng.random(rows.size) < bound))
+            log_sup = log_sup[flagged]
+            direct = np.flatnonzero(certain)
+        x = lo + width * rng.random(flagged.size)
         a, b = alpha[flagged], beta[flagged]
         exact = np.array([math.lgamma(u) + math.lgamma(v) - math.lgamma(u + v) for u, v in zip(a, b)])
-        accept = rng.random(flagged.size) < np.exp(_log_beta_density(x, a, b, exact) - log_sup[flagged])
-        direct = np.flatnonzero(certain)
+        accept = rng.random(flagged.size) < np.exp(_log_beta_density(x, a, b, exact) - log_sup)
         theta = rng.beta(alpha[direct], beta[direct])
         distance = np.concatenate([np.abs(x[accept] - self.target), np.abs(theta - self.target)])
         chosen = np.concatenate([rows[flagged[accept]], rows[direct]])
         keep = distance < reach
         return distance[keep], chosen[keep]
 
-    def _distance_curves(self, step, prior: PriorIndex):
+    def _distance_curves(self, prior: PriorIndex) -> tuple[np.ndarray, np.ndarray]:
+        """Every prior group's distance CDF on one axis, ``(P(|theta - target| <= r) + offset g, r)``: group g's
+        curve shifted by ``_CURVE_OFFSET * g``, so one ``np.interp`` inverts all groups' curves at once."""
         if self._curves_cache is None or self._curves_cache[0] is not prior:
-            self._curves_cache = (prior, [_distance_cdf(a, b, self.target) for a, b in prior.group_prior])
-        return self._curves_cache[1]
+            curves = [_distance_cdf(a, b, self.target) for a, b in prior.group_prior]
+            cdfs = np.concatenate([cdf + _CURVE_OFFSET * g for g, (_, cdf) in enumerate(curves)])
+            self._curves_cache = (prior, cdfs, np.concatenate([grid for grid, _ in curves]))
+        return self._curves_cache[1:]
 
     def settings(self):
         return {**super().settings(), "target": self.target}
@@ -886,6 +929,17 @@ def _free_rows(members: np.ndarray, observed: np.ndarray, m: int, rng) -> np.nda
                 if len(picked) == m:
                     break
     return np.asarray(picked, dtype=np.int64)
+
+
+def _bernoulli_positions(n: int, p: float, rng) -> np.ndarray:
+    """The positions of the successes among ``n`` independent Bernoulli(p) trials, from geometric gaps
+    (O(n p) work, not O(n))."""
+    expected = n * p
+    size = int(expected + 6.0 * math.sqrt(expected) + 16)
+    positions = np.cumsum(rng.geometric(p, size=size)) - 1
+    while positions[-1] < n:  # rare: more successes than gaps drawn
+        positions = np.concatenate([positions, positions[-1] + np.cumsum(rng.geometric(p, size=size))])
+    return positions[positions < n]
 
 
 def _log_beta_lower(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
