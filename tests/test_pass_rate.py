@@ -120,6 +120,10 @@ def test_a_sampler_restored_mid_stream_draws_what_the_running_one_draws(monkeypa
     restored = make()
     restored.load_state_dict(json.loads(json.dumps(meta)), arrays, completed_steps=100)
     assert _observe_chunks(restored, range(100, 200), delay=2) == _observe_chunks(running, range(100, 200), delay=2)
+    # a checkpoint loaded into the log itself: what was carried before is not continued, even at an equal key
+    carried = running.posterior_at(200)
+    running.posterior.load_state_dict(meta["posterior"], arrays, last_chunk_max=99)
+    assert running.posterior_at(200) is not carried
 
 
 def test_bernoulli_positions_flag_each_row_with_the_probability_asked():
@@ -276,9 +280,13 @@ def test_resume_mid_run_continues_the_exact_stream(tmp_path, curriculum):
     assert all(0 <= h["curriculum/pass_rate_mean"] <= 1 and h["curriculum/pass_rate_std"] > 0 for h in logged)
 
 
-def test_the_posterior_learns_which_prompts_are_solved_in_a_real_run(tmp_path):
+def test_the_posterior_learns_which_prompts_are_solved_in_a_real_run(tmp_path, monkeypatch):
     def solved_if_even(completions, row_id, **kwargs):
         return [float(r % 2 == 0) for r in row_id]
+
+    builds = []  # the trainer observes and folds between draws the way the carried posterior keeps up with
+    original = ObservedPosterior.__init__
+    monkeypatch.setattr(ObservedPosterior, "__init__", lambda self, *a: builds.append(a[-1]) or original(self, *a))
 
     trainer = grpo_trainer(
         tmp_path,
@@ -292,6 +300,10 @@ def test_the_posterior_learns_which_prompts_are_solved_in_a_real_run(tmp_path):
     rows, wins, losses = trainer.curriculum_sampler.posterior.evidence_through(99)
     assert rows.size > 4
     assert np.all(losses[rows % 2 == 0] == 0) and np.all(wins[rows % 2 == 1] == 0)
+    assert len(builds) == 1, builds  # built at the first draw, then carried through all 12 steps
+    assert trainer.curriculum_sampler.posterior_at(11).key == trainer.curriculum_sampler.posterior.through_key(
+        11 - trainer.curriculum_sampler.update_delay_steps
+    )
 
 
 @pytest.mark.parametrize("curriculum", ["learnability", "thompson"])

@@ -8,9 +8,10 @@ arithmetic and one insertion per array for the rows seen for the first time, ins
 O(observed rows) arrays (and gathering every observed row's prior from the whole dataset) at every draw.
 
 It is a cache of the log, never state of its own: it is rebuilt from ``PassRatePosterior.evidence_through``
-whenever it cannot be carried forward (the first draw, a new difficulty prior, a step earlier than its own, or
-observations the log has folded already), and the rebuilt arrays are bit-identical to the carried ones (the same
-elementwise operations on the same values), so a resumed run draws exactly what the uninterrupted one drew.
+whenever it cannot be carried forward (the first draw, a new difficulty prior, a step earlier than its own,
+observations the log has folded already, or a checkpoint loaded into the log since), and the rebuilt arrays are
+bit-identical to the carried ones (the same elementwise operations on the same values), so a resumed run draws
+exactly what the uninterrupted one drew.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class ObservedPosterior:
     def __init__(self, posterior: PassRatePosterior, prior: PriorIndex, row_values: RowValues, step: int):
         rows, wins, losses = posterior.evidence_through(step)
         self.posterior, self.prior, self.row_values = posterior, prior, row_values
-        self.key = posterior.through_key(step)
+        self.key, self.restores = posterior.through_key(step), posterior.restores
         self.rows, self.wins, self.losses = rows.copy(), wins.copy(), losses.copy()  # the log's arrays stay intact
         self.alpha, self.beta = prior.alpha0[rows] + wins, prior.beta0[rows] + losses
         self.values = row_values(self.alpha, self.beta)
@@ -63,7 +64,8 @@ class ObservedPosterior:
         """The state after every observation at steps <= ``step``: ``cached`` carried forward when it can be,
         else rebuilt from the log."""
         key = posterior.through_key(step)
-        if cached is not None and cached.posterior is posterior and cached.prior is prior:
+        same_log = cached is not None and cached.posterior is posterior and cached.restores == posterior.restores
+        if same_log and cached.prior is prior:
             observations = posterior.observations(cached.key, key)
             if observations is not None:
                 for indices, successes, trials in observations:

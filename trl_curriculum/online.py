@@ -38,6 +38,7 @@ class StepKeyedLog:
         self.folded = 0
         self.pending: list[tuple] = []  # (step, *arrays)
         self.last_chunk = -1
+        self.restores = 0  # checkpoints loaded into this log: a state derived before one is not continued
 
     def _base(self, copy: bool):
         raise NotImplementedError
@@ -117,6 +118,7 @@ class StepKeyedLog:
                 raise ValueError(f"observation {i}'s arrays differ in length")
             pending.append((step, *values))
         self.last_chunk, self.folded, self.pending = last_chunk, folded, pending
+        self.restores += 1
 
     def _checked(self, arrays, key: str, name: str, kind, num_rows: int) -> np.ndarray:
         """One stored array, checked by what it holds: row indices, or finite non-negative values."""

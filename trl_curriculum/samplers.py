@@ -572,7 +572,8 @@ class PassRateSampler(CurriculumSampler):
         return {} if weight is None else {"weight": weight}
 
     def posterior_at(self, step: int) -> ObservedPosterior:
-        """The observed rows' posterior in force at ``step`` (as of ``step - update_delay_steps``)."""
+        """The observed rows' posterior in force at ``step`` (as of ``step - update_delay_steps``). One object
+        carried from call to call: a later step's call updates it in place."""
         self._observed = ObservedPosterior.at(
             self._observed, self.posterior, self.prior_index(step), self.row_values, step - self.update_delay_steps
         )
