@@ -38,6 +38,24 @@ def test_observations_out_of_step_order_are_refused():
     with pytest.raises(ValueError, match="step 3 came after one at step 5"):
         tracker.observe(3, 1, [1], [1.0])
     assert tracker.observe(5, 1, [1], [1.0])  # the same step again (gradient accumulation's chunks): in order
+    tracker.fold(5)  # nothing pending: the order is still kept
+    with pytest.raises(ValueError, match="step 4 came after one at step 5"):
+        tracker.observe(4, 2, [2], [1.0])
+    with pytest.raises(ValueError, match="rows must be distinct"):
+        tracker.observe(6, 2, [2, 2], [1.0, 0.0])
+
+
+def test_a_checkpointed_log_out_of_step_order_or_with_repeated_rows_is_refused():
+    tracker = RewardTracker(3)
+    tracker.observe(1, 0, [0], [1.0])
+    tracker.observe(2, 1, [1, 2], [1.0, 0.0])
+    meta, arrays = tracker.state_dict()
+    RewardTracker(3).load_state_dict(meta, arrays, last_chunk_max=1)  # as saved: fine
+    with pytest.raises(ValueError, match="'pending_steps' must be in step order"):
+        RewardTracker(3).load_state_dict({**meta, "pending_steps": [2, 1]}, arrays, last_chunk_max=1)
+    repeated = {**arrays, "tracker_indices_1": np.array([2, 2])}
+    with pytest.raises(ValueError, match="observation 1's rows must be distinct"):
+        RewardTracker(3).load_state_dict(meta, repeated, last_chunk_max=1)
 
 
 def test_blend_and_normalise():

@@ -38,6 +38,7 @@ class StepKeyedLog:
         self.folded = 0
         self.pending: list[tuple] = []  # (step, *arrays)
         self.last_chunk = -1
+        self.last_step = -1  # observations arrive in step order: the state "through step s" is a prefix of them
         self.restores = 0  # checkpoints loaded into this log: a state derived before one is not continued
 
     def _base(self, copy: bool):
@@ -52,13 +53,18 @@ class StepKeyedLog:
     def _record(self, step: int, chunk_key: int, *arrays) -> bool:
         if chunk_key <= self.last_chunk:
             return False
-        if self.pending and step < self.pending[-1][0]:
+        if step < self.last_step:
             raise ValueError(
-                f"An observation at step {step} came after one at step {self.pending[-1][0]}: observations must "
+                f"An observation at step {step} came after one at step {self.last_step}: observations must "
                 "arrive in step order (chunks are generated in stream order)."
             )
-        self.last_chunk = int(chunk_key)
-        self.pending.append((int(step), *(np.asarray(a, dtype=kind) for a, (_, kind) in zip(arrays, self.ARRAYS))))
+        values = tuple(np.asarray(a, dtype=kind) for a, (_, kind) in zip(arrays, self.ARRAYS))
+        if np.unique(values[0]).size != values[0].size:
+            raise ValueError(
+                f"An observation's rows must be distinct (a chunk draws without replacement), got {values[0]}."
+            )
+        self.last_chunk, self.last_step = int(chunk_key), int(step)
+        self.pending.append((int(step), *values))
         return True
 
     def state_through(self, step: int):
@@ -116,8 +122,13 @@ class StepKeyedLog:
             ]
             if len({v.size for v in values}) != 1:
                 raise ValueError(f"observation {i}'s arrays differ in length")
+            if np.unique(values[0]).size != values[0].size:
+                raise ValueError(f"observation {i}'s rows must be distinct, got {values[0]}")
+            if pending and step < pending[-1][0]:
+                raise ValueError(f"field 'pending_steps' must be in step order, got {steps!r}")
             pending.append((step, *values))
         self.last_chunk, self.folded, self.pending = last_chunk, folded, pending
+        self.last_step = pending[-1][0] if pending else -1
         self.restores += 1
 
     def _checked(self, arrays, key: str, name: str, kind, num_rows: int) -> np.ndarray:

@@ -797,7 +797,8 @@ class ThompsonSampler(PassRateSampler):
         largest_slope = max(alpha.max() - 1.0, 1.0 - alpha.min()) / lo + max(beta.max() - 1.0, 1.0 - beta.min()) / (
             1.0 - hi
         )
-        common = width * math.exp(min(float(log_at_target.max()) + reach * largest_slope, 700.0))
+        # (raised by 1e-9 relative: math.exp and np.exp may round apart; the second thinning stays exact)
+        common = width * math.exp(min(float(log_at_target.max()) + reach * largest_slope, 700.0)) * (1.0 + 1e-9)
         if common < _THIN_COMMON_MAX:
             common = max(common, 1e-9)  # a floor keeps the gaps finite; the second thinning stays exact
             candidates = _bernoulli_positions(rows.size, common, rng)
