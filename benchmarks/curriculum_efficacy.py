@@ -250,6 +250,7 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir) -> dict:
     uses_column = arm != "uniform" and config.difficulty_column is not None
     return {
         "arm": arm,
+        "arm_config": setting.arm_config(arm),
         "seed": seed,
         "curve": held.curve,
         "final_reward": rewards[-1],
@@ -465,6 +466,13 @@ def main():
     runs_path = out / f"{stem}.runs.jsonl"
     job = job_of(args)
     results = [] if args.quick else finished_runs(runs_path, job)
+    for run in results:  # an arm is reused by name only while it still means the same settings
+        now = json.loads(json.dumps(setting.arm_config(run["arm"]))) if run["arm"] in BASE_ARMS else None
+        if run.get("arm_config") != now:
+            raise SystemExit(
+                f"{runs_path} holds arm {run['arm']!r} (seed {run['seed']}) run with {run.get('arm_config')}, but "
+                f"the arm is now {now}. Use another --out, or delete its lines to run it again."
+            )
     done = {(r["arm"], r["seed"]) for r in results}
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:

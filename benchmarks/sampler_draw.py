@@ -10,7 +10,8 @@ this process (the machine is noisy: compare ratios, not absolute times across ru
 The model-aware samplers (learnability, thompson) are timed per chunk as training runs them: the draw plus the
 posterior update of the chunk before (observe one chunk's outcomes, fold what no draw needs apart), after
 ``--history`` chunks of observations (the observed rows are what their cost grows with; the rest of the dataset
-shares the prior), on a pass-rate difficulty column (1 - k/8).
+shares the prior), on a pass-rate difficulty column (1 - k/8) and on a continuous one (``cont.``: as many prior
+groups as the prior has levels).
 """
 
 from __future__ import annotations
@@ -105,11 +106,14 @@ def main():
         next(stream)
         narrow = per_chunk_ms(stream, chunks)
         print(f"{rows:>9} {'gauss s=.01':>10} {narrow:>9.4f} {narrow / base_ms:>16.2f}")
-        pass_rate = 1.0 - rng.integers(0, 9, size=rows) / 8.0
-        for name, cls in (("learnabil.", LearnabilitySampler), ("thompson", ThompsonSampler)):
-            history = min(args.history, total - chunks - 1)
-            ms, observed = model_aware_ms(cls, layout, pass_rate, total, history, chunks)
-            print(f"{rows:>9} {name:>10} {ms:>9.4f} {ms / base_ms:>16.2f}   (+ update; {observed} rows observed)")
+        # a pass-rate column (9 levels: 9 prior groups), and a continuous one (the prior's 64 levels: 65 groups)
+        columns = {"": 1.0 - rng.integers(0, 9, size=rows) / 8.0, " cont.": rng.random(rows)}
+        for suffix, column in columns.items():
+            for name, cls in (("learnabil.", LearnabilitySampler), ("thompson", ThompsonSampler)):
+                history = min(args.history, total - chunks - 1)
+                ms, observed = model_aware_ms(cls, layout, column, total, history, chunks)
+                label = (name[:6] + suffix) if suffix else name
+                print(f"{rows:>9} {label:>10} {ms:>9.4f} {ms / base_ms:>16.2f}   (+ update; {observed} rows observed)")
 
 
 if __name__ == "__main__":

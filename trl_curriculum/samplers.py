@@ -792,6 +792,10 @@ class ThompsonSampler(PassRateSampler):
         # log B, from Stirling's series) plus the window's half-width times the largest slope of the log
         # density there (|a - 1| / x + |b - 1| / (1 - x) at the window's worst end): the mean value theorem.
         width, log_at_target = hi - lo, observed.values["log_at_target"]
+
+        def log_sup(at):  # the rows' own bounds (a subset of positions, or all of them)
+            return log_at_target[at] + reach * (np.abs(alpha[at] - 1.0) / lo + np.abs(beta[at] - 1.0) / (1.0 - hi))
+
         # The same bound with every row's largest terms: one flag probability for all rows, so the few rows it
         # flags are found by geometric gaps, not by a uniform per row, and only they get their own bound.
         largest_slope = max(alpha.max() - 1.0, 1.0 - alpha.min()) / lo + max(beta.max() - 1.0, 1.0 - beta.min()) / (
@@ -802,24 +806,21 @@ class ThompsonSampler(PassRateSampler):
         if common < _THIN_COMMON_MAX:
             common = max(common, 1e-9)  # a floor keeps the gaps finite; the second thinning stays exact
             candidates = _bernoulli_positions(rows.size, common, rng)
-            log_sup = log_at_target[candidates] + reach * (
-                np.abs(alpha[candidates] - 1.0) / lo + np.abs(beta[candidates] - 1.0) / (1.0 - hi)
-            )
-            keep = rng.random(candidates.size) * common < width * np.exp(log_sup)
-            flagged, log_sup = candidates[keep], log_sup[keep]
+            sup = log_sup(candidates)
+            keep = rng.random(candidates.size) * common < width * np.exp(sup)
+            flagged, sup = candidates[keep], sup[keep]
             direct = np.zeros(0, dtype=np.int64)
         else:
-            slope = np.abs(alpha - 1.0) / lo + np.abs(beta - 1.0) / (1.0 - hi)
-            log_sup = log_at_target + reach * slope
-            bound = width * np.exp(log_sup)  # >= P(theta in the window)
+            sup = log_sup(slice(None))
+            bound = width * np.exp(sup)  # >= P(theta in the window)
             certain = bound >= 1.0  # the window holds too much of its density to thin with one proposal
             flagged = np.flatnonzero(~certain & (rng.random(rows.size) < bound))
-            log_sup = log_sup[flagged]
+            sup = sup[flagged]
             direct = np.flatnonzero(certain)
         x = lo + width * rng.random(flagged.size)
         a, b = alpha[flagged], beta[flagged]
         exact = np.array([math.lgamma(u) + math.lgamma(v) - math.lgamma(u + v) for u, v in zip(a, b)])
-        accept = rng.random(flagged.size) < np.exp(_log_beta_density(x, a, b, exact) - log_sup)
+        accept = rng.random(flagged.size) < np.exp(_log_beta_density(x, a, b, exact) - sup)
         theta = rng.beta(alpha[direct], beta[direct])
         distance = np.concatenate([np.abs(x[accept] - self.target), np.abs(theta - self.target)])
         chosen = np.concatenate([rows[flagged[accept]], rows[direct]])
