@@ -398,8 +398,9 @@ def job_of(args) -> dict:
     return job
 
 
-def finished_runs(path: Path, job: dict) -> list[dict]:
-    """Runs a previous invocation of the same job finished; another job's file is refused, naming the change."""
+def finished_runs(path: Path, job: dict, arm_config) -> list[dict]:
+    """Runs a previous invocation of the same job finished; another job's file is refused, naming the change, and
+    so is a run of an arm whose settings (``arm_config(arm)``) are no longer those it ran with."""
     if not path.exists():
         path.write_text(json.dumps({"job": job}) + "\n")
         return []
@@ -418,6 +419,13 @@ def finished_runs(path: Path, job: dict) -> list[dict]:
             runs.append(json.loads(line))
         except json.JSONDecodeError:
             break  # a torn last line: that run is done again
+    for run in runs:  # an arm is reused by name only while it still means the same settings
+        now = json.loads(json.dumps(arm_config(run["arm"]))) if run["arm"] in BASE_ARMS else None
+        if run.get("arm_config") != now:
+            raise SystemExit(
+                f"{path} holds arm {run['arm']!r} (seed {run['seed']}) run with {run.get('arm_config')}, but "
+                f"the arm is now {now}. Use another --out, or delete its lines to run it again."
+            )
     return runs
 
 
@@ -465,14 +473,7 @@ def main():
     stem = "curriculum_efficacy" + setting.stem_suffix[args.setting]
     runs_path = out / f"{stem}.runs.jsonl"
     job = job_of(args)
-    results = [] if args.quick else finished_runs(runs_path, job)
-    for run in results:  # an arm is reused by name only while it still means the same settings
-        now = json.loads(json.dumps(setting.arm_config(run["arm"]))) if run["arm"] in BASE_ARMS else None
-        if run.get("arm_config") != now:
-            raise SystemExit(
-                f"{runs_path} holds arm {run['arm']!r} (seed {run['seed']}) run with {run.get('arm_config')}, but "
-                f"the arm is now {now}. Use another --out, or delete its lines to run it again."
-            )
+    results = [] if args.quick else finished_runs(runs_path, job, setting.arm_config)
     done = {(r["arm"], r["seed"]) for r in results}
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
