@@ -125,7 +125,7 @@ def cached_dataset(
         f"{task}_{split}_{scale}"
         + (f"_n{limit}" if limit else "")
         + ("" if args.prompt == "appendix" else f"_{args.prompt}")
-        + ("" if view_altitude is None else f"_view{view_altitude:g}m")
+        + ("" if view_altitude is None else f"_view{view_altitude!r}m")
     )
     path = Path(output_dir) / "data" / name
     state = PartialState()
