@@ -234,3 +234,40 @@ def test_a_fold_that_takes_the_carried_state_makes_the_base_reapplying_makes(del
         assert np.array_equal(one.alpha, two.alpha) and np.array_equal(one.beta, two.beta)
     # with a short half-life the horizon dropped rows along the way (new arrays every fold); with a long one none
     assert (drawn.rows.size < 80) == (half_life < 10)
+
+
+def test_the_sparse_evidence_is_each_rows_observations_faded_by_their_ages():
+    # by hand, row by row: a row's evidence fades by 2^(-gap / half_life) between its observations (gone after a gap
+    # past the horizon) and again up to the step asked; the sparse arrays (rows inserted in order as they are first
+    # seen, several per chunk, anywhere in the sorted rows) must hold exactly that
+    half_life = 5.0
+    horizon = HORIZON_HALF_LIVES * half_life
+    b = belief(rows=500, half_life_steps=half_life)
+    rng = np.random.default_rng(7)
+    log = []
+
+    def faded(value, gap):
+        return 0.0 if gap > horizon else value * 2.0 ** (-gap / half_life)
+
+    for step in range(40):
+        rows = rng.choice(500, 9, replace=False)
+        wins = rng.integers(0, 5, 9).astype(float)
+        b.observe(step, step, rows, wins, np.full(9, 4.0))
+        log += [(step, int(r), w) for r, w in zip(rows, wins)]
+        b.fold(step - 2)
+        through = step - 1
+        expected = {}
+        for seen, row, won in log:
+            if seen <= through:
+                last, old_wins, old_losses = expected.get(row, (seen, 0.0, 0.0))
+                gap = seen - last
+                expected[row] = (seen, faded(old_wins, gap) + won, faded(old_losses, gap) + 4.0 - won)
+        expected = {
+            row: (faded(w, through - last), faded(lo, through - last))
+            for row, (last, w, lo) in expected.items()
+            if through - last <= horizon
+        }
+        got_rows, got_wins, got_losses = b.evidence_through(through)
+        assert got_rows.tolist() == sorted(expected)
+        assert got_wins == pytest.approx([expected[r][0] for r in got_rows.tolist()], rel=1e-12, abs=1e-12)
+        assert got_losses == pytest.approx([expected[r][1] for r in got_rows.tolist()], rel=1e-12, abs=1e-12)

@@ -43,16 +43,19 @@ from .step_log import StepKeyedLog
 HORIZON_HALF_LIVES = 6
 
 
-def _insert_sorted(array: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``np.insert(array, at, values)`` for a few non-decreasing positions ``at``: one concatenation of the slices
-    between them (about half ``np.insert``'s cost on the belief's arrays, where it runs every chunk)."""
-    values = np.asarray(values, dtype=array.dtype)
-    parts, start = [], 0
-    for i, position in enumerate(at.tolist()):
-        parts += [array[start:position], values[i : i + 1]]
-        start = position
-    parts.append(array[start:])
-    return np.concatenate(parts)
+def _insert_sorted(arrays: tuple[np.ndarray, ...], at: np.ndarray, values: tuple) -> tuple[np.ndarray, ...]:
+    """``np.insert(array, at, value)`` for each of several equally long arrays and the same few non-decreasing
+    positions ``at``: the slots computed once, then one masked copy per array (under a quarter of ``np.insert``'s
+    cost on the belief's arrays, where it runs every chunk)."""
+    slots = at + np.arange(at.size)
+    kept = np.ones(arrays[0].size + at.size, dtype=bool)
+    kept[slots] = False
+    merged = []
+    for array, value in zip(arrays, values):
+        out = np.empty(kept.size, dtype=array.dtype)
+        out[kept], out[slots] = array, value
+        merged.append(out)
+    return tuple(merged)
 
 
 def _faded(age, half_life: float | None) -> np.ndarray:
@@ -60,7 +63,11 @@ def _faded(age, half_life: float | None) -> np.ndarray:
     age = np.maximum(np.asarray(age, dtype=np.float64), 0.0)
     if half_life is None:
         return np.ones_like(age)
-    return np.where(age <= math.ceil(HORIZON_HALF_LIVES * half_life), np.exp2(-age / half_life), 0.0)
+    weight = np.exp2(-age / half_life)
+    beyond = age > math.ceil(HORIZON_HALF_LIVES * half_life)
+    if beyond.any():
+        weight[beyond] = 0.0
+    return weight
 
 
 @dataclass(frozen=True)
@@ -232,7 +239,7 @@ class PassRateBelief(StepKeyedLog):
 
     def column_weight(self, step: int) -> float:
         """What the column's pseudo-observations count at ``step`` (they describe step 0)."""
-        return float(_faded(step, self.column_half_life_steps))
+        return float(_faded(np.array([step]), self.column_half_life_steps)[0])
 
     # -- evidence -------------------------------------------------------------------------------------------
     def outcomes(self, normalised: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -286,12 +293,8 @@ class PassRateBelief(StepKeyedLog):
         fresh = ~present
         if not fresh.any():
             return rows, wins, losses, last
-        at = at[fresh]
-        return (
-            _insert_sorted(rows, at, indices[fresh]),
-            _insert_sorted(wins, at, successes[fresh]),
-            _insert_sorted(losses, at, np.maximum(failures[fresh], 0.0)),
-            _insert_sorted(last, at, np.full(at.size, step)),
+        return _insert_sorted(
+            (rows, wins, losses, last), at[fresh], (indices[fresh], successes[fresh], np.maximum(failures[fresh], 0.0), step)
         )
 
     def fold(self, through_step: int) -> None:
@@ -361,7 +364,7 @@ class PassRateBelief(StepKeyedLog):
             peer_wins, peer_losses = sums[3], sums[1] - sums[3]
             # what peers can be worth: their concentration (NaN: unknown) capped by peer_strength
             kappa = self._peer_concentration(sums)
-            cap = np.where(np.isnan(kappa), np.nan, np.minimum(np.nan_to_num(kappa, nan=0.0), self.peer_strength))
+            cap = np.minimum(kappa, self.peer_strength)  # NaN stays NaN
             group_alpha, group_beta = self._peer_prior(peer_wins, peer_losses, cap)
             # a row's peers are the others: its own evidence (weight 1 on the diagonal) taken out
             row_alpha, row_beta = self._peer_prior(
@@ -378,13 +381,13 @@ class PassRateBelief(StepKeyedLog):
     @staticmethod
     def _level_sums(groups: PriorGroups, group, wins, losses) -> np.ndarray:
         """Per level, kernel-weighted over the neighbouring levels: prompts with evidence, trials, squared trials,
-        successes and ``trials * rate^2`` (rows ``0..4``), in one pass over the rows."""
+        successes and ``trials * rate^2`` (rows ``0..4``)."""
         count = groups.level.size
         trials = wins + losses
         squared_rate_trials = np.divide(wins * wins, trials, out=np.zeros_like(trials), where=trials > 0)
-        values = np.concatenate([np.ones_like(trials), trials, trials * trials, wins, squared_rate_trials])
-        index = (group[None, :] + count * np.arange(5)[:, None]).ravel()
-        return np.bincount(index, values, minlength=5 * count).reshape(5, count) @ groups.kernel.T
+        sums = [np.bincount(group, minlength=count).astype(np.float64)]
+        sums += [np.bincount(group, v, minlength=count) for v in (trials, trials * trials, wins, squared_rate_trials)]
+        return np.stack(sums) @ groups.kernel.T
 
     @staticmethod
     def _peer_concentration(sums: np.ndarray) -> np.ndarray:

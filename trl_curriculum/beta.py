@@ -75,7 +75,7 @@ class Window:
     def __init__(self, alpha, beta, target: float):
         self.alpha, self.beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
         self.target = float(target)
-        self._both = (np.tile(self.alpha, 2), np.tile(self.beta, 2))  # the shapes at both edges, for one call
+        self._both = (np.concatenate((self.alpha, self.alpha)), np.concatenate((self.beta, self.beta)))  # both edges, one call
         self._edges: dict[float, tuple] = {}
 
     def _at(self, radius: float) -> tuple:
@@ -83,7 +83,7 @@ class Window:
         cached = self._edges.get(radius)
         if cached is None:
             (a, b), n = self._both, self.alpha.size
-            points = np.repeat(np.clip([self.target - radius, self.target + radius], 0.0, 1.0), n)
+            points = np.repeat(np.array([max(self.target - radius, 0.0), min(self.target + radius, 1.0)]), n)
             below = special.betainc(a, b, points)
             above = 1.0 - below  # exact enough where below <= 0.5; the upper tail computed where it is small
             upper = below > 0.5

@@ -305,11 +305,11 @@ class ThompsonSampler(PassRateSampler):
         a, b = alpha[flagged], beta[flagged]
         exact = np.array([math.lgamma(u) + math.lgamma(v) - math.lgamma(u + v) for u, v in zip(a, b)])
         log_actual = (a - 1.0) * np.log(x) + (b - 1.0) * np.log1p(-x) - exact
-        accepted = flagged[rng.random(flagged.size) < np.exp(log_actual - log_bound[flagged])]
+        accepted = rng.random(flagged.size) < np.exp(log_actual - log_bound[flagged])
         direct_theta = rng.beta(alpha[direct], beta[direct])
         near = np.abs(direct_theta - self.target) <= radius
-        theta = np.concatenate([x[np.isin(flagged, accepted)], direct_theta[near]])
-        return theta, np.concatenate([rows[accepted], rows[direct[near]]])
+        theta = np.concatenate([x[accepted], direct_theta[near]])
+        return theta, np.concatenate([rows[flagged[accepted]], rows[direct[near]]])
 
 
 def _free_rows_of_groups(groups: PriorGroups, which: np.ndarray, counts: np.ndarray, observed: np.ndarray, rng):
