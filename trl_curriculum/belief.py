@@ -293,9 +293,8 @@ class PassRateBelief(StepKeyedLog):
         fresh = ~present
         if not fresh.any():
             return rows, wins, losses, last
-        return _insert_sorted(
-            (rows, wins, losses, last), at[fresh], (indices[fresh], successes[fresh], np.maximum(failures[fresh], 0.0), step)
-        )
+        new = (indices[fresh], successes[fresh], np.maximum(failures[fresh], 0.0), step)
+        return _insert_sorted((rows, wins, losses, last), at[fresh], new)
 
     def fold(self, through_step: int) -> None:
         """Merge observations at steps <= ``through_step`` into the base, and drop the rows whose evidence is past

@@ -75,7 +75,8 @@ class Window:
     def __init__(self, alpha, beta, target: float):
         self.alpha, self.beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
         self.target = float(target)
-        self._both = (np.concatenate((self.alpha, self.alpha)), np.concatenate((self.beta, self.beta)))  # both edges, one call
+        # the shapes at both edges, for one call
+        self._both = (np.concatenate((self.alpha, self.alpha)), np.concatenate((self.beta, self.beta)))
         self._edges: dict[float, tuple] = {}
 
     def _at(self, radius: float) -> tuple:
