@@ -83,14 +83,19 @@ class Window:
         """``(F, S)`` at ``target - radius`` and ``target + radius`` (each clipped to [0, 1]): four arrays."""
         cached = self._edges.get(radius)
         if cached is None:
-            (a, b), n = self._both, self.alpha.size
-            points = np.repeat(np.array([max(self.target - radius, 0.0), min(self.target + radius, 1.0)]), n)
+            n = self.alpha.size
+            edges = [max(self.target - radius, 0.0), min(self.target + radius, 1.0)]
+            if edges[0] == edges[1]:  # radius 0: one edge, computed once
+                a, b, edges = self.alpha, self.beta, edges[:1]
+            else:
+                a, b = self._both
+            points = np.repeat(np.array(edges), n)
             below = special.betainc(a, b, points)
             above = 1.0 - below  # exact enough where below <= 0.5; the upper tail computed where it is small
             upper = below > 0.5
             if upper.any():
                 above[upper] = survival(a[upper], b[upper], points[upper])
-            cached = (below[:n], above[:n], below[n:], above[n:])
+            cached = (below[:n], above[:n], below[-n:], above[-n:])
             self._edges[radius] = cached
         return cached
 
