@@ -28,10 +28,12 @@ Settings (``--setting``):
     python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
-benchmark resumes where it stopped, a larger ``--seeds`` adds seeds to the same job, and a job with other
-settings is refused, naming them; so is a run of an arm whose curriculum settings (every ``curriculum_*`` field,
-defaults included) are no longer those it ran with. Writes ``<out>/<stem>.md``, ``.json`` and ``.png``
-(held-out score against completions generated).
+benchmark resumes where it stopped (in the real-model settings a run killed mid-way, too: it checkpoints at every
+held-out scoring under ``<cache>/runs/<stem>/<arm>-<seed>`` and resumes from its latest checkpoint; the folder is
+removed once the run's line is written; ``--no-run-checkpoints`` turns it off), a larger ``--seeds`` adds seeds
+to the same job, and a job with other settings is refused, naming them; so is a run of an arm whose curriculum
+settings (every ``curriculum_*`` field, defaults included) are no longer those it ran with. Writes
+``<out>/<stem>.md``, ``.json`` and ``.png`` (held-out score against completions generated).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ import argparse
 import dataclasses
 import json
 import os
+import shutil
 import statistics
 import tempfile
 import time
@@ -96,35 +99,104 @@ def resolved_arm(overrides: dict) -> dict:
 
 
 class HeldOut(TrainerCallback):
-    """Scores the held-out set at the start and every ``every`` optimizer steps (a progress line each time)."""
+    """Scores the held-out set at the start and every ``every`` optimizer steps (a progress line each time); with
+    a ``progress`` record (``RunProgress``), each scoring is saved before the step's checkpoint, and a resumed run
+    starts from the saved curve instead of scoring step 0 again."""
 
-    def __init__(self, score, every: int, label: str = ""):
-        self.score, self.every, self.label = score, every, label
-        self.curve: list[dict] = []
+    def __init__(self, score, every: int, label: str = "", progress: RunProgress | None = None):
+        self.score, self.every, self.label, self.progress = score, every, label, progress
+        self.curve: list[dict] = [] if progress is None else list(progress.curve)
         self.started = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Seconds of training so far, the interrupted parts of a resumed run included."""
+        return (0.0 if self.progress is None else self.progress.seconds) + time.perf_counter() - self.started
 
     def on_train_begin(self, args, state, control, model=None, **kwargs):
         self.started = time.perf_counter()
-        self.curve.append({"step": 0, **self.score(model)})
+        if not self.curve:
+            self.curve.append({"step": 0, **self.score(model)})
 
     def on_step_end(self, args, state, control, model=None, **kwargs):
         if state.global_step % self.every == 0:
             self.curve.append({"step": state.global_step, **self.score(model)})
             print(
                 f"    {self.label} step {state.global_step}/{state.max_steps}: held-out "
-                f"{self.curve[-1]['reward']:.3f} ({time.perf_counter() - self.started:.0f} s)",
+                f"{self.curve[-1]['reward']:.3f} ({self.elapsed():.0f} s)",
                 flush=True,
             )
+            if self.progress is not None:  # before the trainer saves this step's checkpoint
+                self.progress.save(state.global_step, self.curve, self.elapsed())
+
+
+class RunProgress:
+    """What a run has recorded by a step, beside its trainer checkpoints, so that a run killed mid-way (a session
+    ending) resumes from its last checkpoint instead of from step 0: the held-out curve, every training group's
+    rewards and the seconds spent, in ``progress-<step>.json`` next to ``checkpoint-<step>`` (written atomically,
+    before the checkpoint, so a checkpoint with a trainer state always has its record). The record names its job,
+    arm, arm settings and seed; a folder holding another run's is refused, naming the difference.
+    """
+
+    def __init__(self, folder: Path, identity: dict):
+        self.folder, self.identity = Path(folder), identity
+        self.curve: list[dict] = []
+        self.groups: list[list[dict]] = []
+        self.seconds, self.checkpoint = 0.0, None
+        self.recorder: GroupRecorder | None = None  # set by run_arm: its groups are saved with each record
+        self._load()
+
+    def _load(self) -> None:
+        """The latest complete checkpoint with its record, if the folder holds one."""
+        if not self.folder.exists():
+            return
+        complete = []
+        for checkpoint in self.folder.glob("checkpoint-*"):
+            step = checkpoint.name.removeprefix("checkpoint-")
+            record = self.folder / f"progress-{step}.json"
+            if step.isdigit() and (checkpoint / "trainer_state.json").exists() and record.exists():
+                complete.append((int(step), checkpoint, record))
+        if not complete:
+            return
+        step, checkpoint, record = max(complete)
+        try:
+            saved = json.loads(record.read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise SystemExit(f"{record}: unreadable ({error}); delete {self.folder} to run it from step 0.")
+        if not isinstance(saved, dict) or saved.get("identity") != self.identity:
+            theirs = saved.get("identity") if isinstance(saved, dict) else None
+            theirs = theirs if isinstance(theirs, dict) else {}
+            changed = sorted(k for k in set(theirs) | set(self.identity) if theirs.get(k) != self.identity.get(k))
+            raise SystemExit(
+                f"{record} belongs to another run (differs in {changed}); delete {self.folder} to run this one "
+                "from step 0."
+            )
+        self.curve, self.groups, self.seconds = saved["curve"], saved["groups"], float(saved["seconds"])
+        self.checkpoint = checkpoint
+
+    def save(self, step: int, curve: list[dict], seconds: float) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        record = {
+            "identity": self.identity,
+            "step": step,
+            "curve": curve,
+            "groups": self.recorder.groups if self.recorder is not None else [],
+            "seconds": seconds,
+        }
+        write_atomic(self.folder / f"progress-{step}.json", json.dumps(record))
+        for older in self.folder.glob("progress-*.json"):  # the trainer keeps one checkpoint before this one
+            number = older.stem.removeprefix("progress-")
+            if number.isdigit() and int(number) < step and not (self.folder / f"checkpoint-{number}").exists():
+                older.unlink()
 
 
 class GroupRecorder:
     """The setting's reward function, recording every call's rewards by prompt (the pool's ``row_id`` column):
     one call per generation batch, ``num_generations`` consecutive completions per prompt (one process)."""
 
-    def __init__(self, reward, generations: int):
+    def __init__(self, reward, generations: int, groups: list[list[dict]] | None = None):
         self.reward, self.generations = reward, generations
         self.__name__ = reward.__name__  # TRL names its reward columns after it
-        self.groups: list[list[dict]] = []  # per call: [{"row", "rewards"}] in batch order
+        self.groups: list[list[dict]] = list(groups or [])  # per call: [{"row", "rewards"}] in batch order
 
     def __call__(self, completions, row_id, **kwargs):
         rewards = self.reward(completions, **kwargs)
@@ -395,10 +467,13 @@ SETTINGS = {
 }
 
 
-def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir) -> dict:
+def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: RunProgress | None = None) -> dict:
+    """One training run of ``arm`` on ``seed``'s trial. With ``progress``, the run checkpoints at every held-out
+    scoring into ``progress.folder`` and resumes from its latest complete checkpoint there."""
     overrides = setting.arm_overrides(arm)
+    saving = {} if progress is None else dict(save_strategy="steps", save_steps=args.eval_every, save_total_limit=1)
     config = CurriculumGRPOConfig(
-        output_dir=str(Path(workdir) / f"{arm}-{seed}"),
+        output_dir=str(Path(workdir) / f"{arm}-{seed}" if progress is None else progress.folder),
         use_cpu=args.device == "cpu",
         seed=seed,
         data_seed=seed,
@@ -409,14 +484,16 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir) -> dict:
         beta=0.0,
         temperature=1.0,
         logging_steps=1,
-        save_strategy="no",
         report_to="none",
         disable_tqdm=True,
+        **{"save_strategy": "no", **saving},
         **setting.training_config(),
         **overrides,
     )
-    held = HeldOut(trial["score"], args.eval_every, label=f"seed {seed} {arm}")
-    recorder = GroupRecorder(trial["reward"], args.generations)
+    held = HeldOut(trial["score"], args.eval_every, label=f"seed {seed} {arm}", progress=progress)
+    recorder = GroupRecorder(trial["reward"], args.generations, None if progress is None else progress.groups)
+    if progress is not None:
+        progress.recorder = recorder
     pool = trial["pool"]
     trainer = CurriculumGRPOTrainer(
         model=trial["model"](),
@@ -428,8 +505,10 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir) -> dict:
     )
     for quiet in (PrinterCallback, ProgressCallback):
         trainer.remove_callback(quiet)
-    start = time.perf_counter()
-    trainer.train()
+    resume = None if progress is None or progress.checkpoint is None else str(progress.checkpoint)
+    if resume:
+        print(f"    seed {seed} {arm}: resuming from {resume} (step {held.curve[-1]['step']})", flush=True)
+    trainer.train(resume_from_checkpoint=resume)
     history = trainer.state.log_history
     zero = [h["frac_reward_zero_std"] for h in history if "frac_reward_zero_std" in h]
     lengths = [h["completions/mean_length"] for h in history if "completions/mean_length" in h]
@@ -455,7 +534,7 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir) -> dict:
         "groups": recorder.groups,
         **group_statistics(recorder.groups),
         "train_reward": float(np.mean([h["reward"] for h in history if "reward" in h])),
-        "seconds": time.perf_counter() - start,
+        "seconds": held.elapsed(),
     }
 
 
@@ -697,6 +776,13 @@ def main():
     parser.add_argument("--sigma", type=float, default=0.3, help="sigma of the gaussian and adaptive arms")
     parser.add_argument("--online-weight", type=float, default=0.0, help="adaptive arm: blend of the reward EMA")
     parser.add_argument("--device", default="cpu", help="cpu, or cuda on a GPU machine (the same job)")
+    parser.add_argument(
+        "--run-checkpoints",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="checkpoint every run at each held-out scoring under <cache>/runs, so a killed run resumes mid-way "
+        "(default: on for the real-model settings, whose runs take most of an hour here)",
+    )
     parser.add_argument("--out", default="benchmarks/results")
     parser.add_argument(
         "--cache",
@@ -740,6 +826,15 @@ def main():
 
     results = [] if args.quick else finished_runs(runs_path, job, arm_config)
     done = {(r["arm"], r["seed"]) for r in results}
+    checkpointing = (real if args.run_checkpoints is None else args.run_checkpoints) and not args.quick
+    runs_folder = Path(args.cache) / "runs" / stem
+
+    def progress_of(arm, seed):
+        identity = {"job": job, "arm": arm, "arm_config": arm_config(arm), "seed": seed}
+        return RunProgress(runs_folder / f"{arm}-{seed}", json.loads(json.dumps(identity)))
+
+    for arm, seed in done:  # a finished run's checkpoints (a kill after its line was written) are not needed
+        shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         for seed in range(args.seeds):
@@ -748,10 +843,13 @@ def main():
                 continue
             trial = setting.prepare(seed, Path(workdir))
             for arm in todo:
-                result = run_arm(arm, seed, setting, trial, args, workdir)
+                progress = progress_of(arm, seed) if checkpointing else None
+                result = run_arm(arm, seed, setting, trial, args, workdir, progress)
                 results.append(result)
                 if not args.quick:
                     append_line(runs_path, json.dumps(result))
+                if progress is not None:
+                    shutil.rmtree(progress.folder, ignore_errors=True)
                 print(
                     f"  seed {seed} {arm:>22}: final {result['final_reward']:.3f}, area {result['area']:.3f}, "
                     f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s",

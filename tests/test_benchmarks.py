@@ -1,6 +1,7 @@
 """The efficacy benchmark: its --quick smoke run (CI) runs every arm and writes its table and plot; its runs file
 is resumed only for the same job and the same arms."""
 
+import argparse
 import json
 import os
 import subprocess
@@ -90,3 +91,39 @@ def test_group_statistics_split_zero_spread_groups_by_kind_and_half():
     assert stats["all_correct_first"] == 0.5 and stats["all_wrong_first"] == 0.5 and stats["zero_spread_first"] == 1
     assert stats["zero_spread_second"] == 0 and stats["distinct_prompts"] == 3
     assert stats["repicked_solved_share"] == 0.25  # row 0 drawn again after 2 of 2
+
+
+def route_trial(tmp_path):
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    args = argparse.Namespace(
+        pool=400, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
+        prompts_per_step=8, generations=8, device="cpu",
+    )  # fmt: skip
+    setting = efficacy.SETTINGS["balanced"]("balanced", args)
+    return efficacy, args, setting, setting.prepare(0, tmp_path)
+
+
+def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch):
+    efficacy, args, setting, trial = route_trial(tmp_path)
+    whole = efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path / "whole")
+    identity = {"job": {"setting": "balanced"}, "arm": "thompson", "seed": 0}
+    folder = tmp_path / "runs" / "thompson-0"
+
+    def killed(self, args, state, control, **kwargs):
+        if state.global_step == 20:  # after step 20's scoring and checkpoint, before step 21
+            raise KeyboardInterrupt
+
+    with monkeypatch.context() as patched:
+        patched.setattr(efficacy.HeldOut, "on_step_begin", killed, raising=False)
+        with pytest.raises(KeyboardInterrupt):
+            efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
+    assert [p.name for p in folder.glob("checkpoint-*")] == ["checkpoint-20"]  # the trainer keeps the last one
+    assert (folder / "progress-20.json").exists()
+    progress = efficacy.RunProgress(folder, identity)
+    assert progress.checkpoint == folder / "checkpoint-20" and [c["step"] for c in progress.curve] == [0, 10, 20]
+    resumed = efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path, progress)
+    assert resumed["curve"] == whole["curve"]  # the held-out scores at steps 0..30, the resumed ones included
+    assert resumed["groups"] == whole["groups"]  # every group's prompt and rewards: the same draws and samples
+    assert resumed["frac_reward_zero_std_per_step"] == whole["frac_reward_zero_std_per_step"]
+    with pytest.raises(SystemExit, match="belongs to another run \\(differs in \\['seed'\\]\\)"):
+        efficacy.RunProgress(folder, {**identity, "seed": 1})
