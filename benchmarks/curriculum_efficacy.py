@@ -156,6 +156,10 @@ class RunProgress:
             if step.isdigit() and (checkpoint / "trainer_state.json").exists() and record.exists():
                 complete.append((int(step), checkpoint, record))
         if not complete:
+            parts = sorted(p.name for p in self.folder.iterdir())
+            if parts:  # checkpoints without their records (or the reverse): nothing to resume from
+                print(f"    {self.folder}: no checkpoint with its record among {parts}; the run starts from step 0.")
+                shutil.rmtree(self.folder)
             return
         step, checkpoint, record = max(complete)
         try:
@@ -170,8 +174,20 @@ class RunProgress:
                 f"{record} belongs to another run (differs in {changed}); delete {self.folder} to run this one "
                 "from step 0."
             )
-        self.curve, self.groups, self.seconds = saved["curve"], saved["groups"], float(saved["seconds"])
-        self.checkpoint = checkpoint
+        curve, groups, seconds = saved.get("curve"), saved.get("groups"), saved.get("seconds")
+        if not (
+            isinstance(curve, list)
+            and curve
+            and all(isinstance(c, dict) and "step" in c for c in curve)
+            and curve[-1]["step"] == step
+            and isinstance(groups, list)
+            and isinstance(seconds, (int, float))
+        ):
+            raise SystemExit(
+                f"{record}: expected the held-out curve through step {step}, the groups and the seconds spent; "
+                f"delete {self.folder} to run it from step 0."
+            )
+        self.curve, self.groups, self.seconds, self.checkpoint = curve, groups, float(seconds), checkpoint
 
     def save(self, step: int, curve: list[dict], seconds: float) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)

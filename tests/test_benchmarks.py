@@ -127,3 +127,9 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     assert resumed["frac_reward_zero_std_per_step"] == whole["frac_reward_zero_std_per_step"]
     with pytest.raises(SystemExit, match="belongs to another run \\(differs in \\['seed'\\]\\)"):
         efficacy.RunProgress(folder, {**identity, "seed": 1})
+    record = json.loads((folder / "progress-30.json").read_text())
+    (folder / "progress-30.json").write_text(json.dumps({**record, "curve": record["curve"][:-1]}))
+    with pytest.raises(SystemExit, match="progress-30.json: expected the held-out curve through step 30"):
+        efficacy.RunProgress(folder, identity)
+    (folder / "progress-30.json").unlink()  # a checkpoint without its record: not resumed, and cleared
+    assert efficacy.RunProgress(folder, identity).checkpoint is None and not folder.exists()
