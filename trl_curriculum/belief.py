@@ -65,9 +65,7 @@ def _faded(age, half_life: float | None) -> np.ndarray:
         return np.ones_like(age)
     weight = np.exp2(-age / half_life)
     beyond = age > math.ceil(HORIZON_HALF_LIVES * half_life)
-    if beyond.any():
-        weight[beyond] = 0.0
-    return weight
+    return np.where(beyond, 0.0, weight) if beyond.any() else weight
 
 
 @dataclass(frozen=True)
@@ -239,7 +237,7 @@ class PassRateBelief(StepKeyedLog):
 
     def column_weight(self, step: int) -> float:
         """What the column's pseudo-observations count at ``step`` (they describe step 0)."""
-        return float(_faded(np.array([step]), self.column_half_life_steps)[0])
+        return float(_faded(step, self.column_half_life_steps))
 
     # -- evidence -------------------------------------------------------------------------------------------
     def outcomes(self, normalised: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
