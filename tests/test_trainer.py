@@ -123,16 +123,19 @@ def test_difficulty_column_survives_remove_unused_columns(tmp_path):
     assert logged == sorted(logged) and len(logged) == 3
 
 
-def test_resume_mid_run_trains_exactly_what_the_uninterrupted_run_trains(tmp_path):
-    # 10 rows, 2 unique prompts per step: 5 steps per epoch, so the run crosses epochs and resumes mid-epoch.
+@pytest.mark.parametrize("curriculum", ["gaussian", "none"])
+def test_resume_mid_run_trains_exactly_what_the_uninterrupted_run_trains(tmp_path, curriculum):
+    # 10 rows, 2 unique prompts per step: 5 steps per epoch, so the run crosses epochs and resumes mid-epoch (in
+    # its second epoch: TRL's own sampler, under "none", must replay the first epoch's permutation)
     settings = dict(
-        curriculum="gaussian", max_steps=12, per_device_train_batch_size=4, save_strategy="steps", save_steps=7
+        curriculum=curriculum, max_steps=12, per_device_train_batch_size=4, save_strategy="steps", save_steps=7
     )
     full = StepRecorder()
     grpo_trainer(tmp_path / "full", dataset=text_dataset(10), reward_funcs=full, **settings).train()
     checkpoint = tmp_path / "full" / "checkpoint-7"
-    state = json.loads((checkpoint / CURRICULUM_STATE_NAME).read_text())
-    assert state["strategy"] == "gaussian" and state["seed"] == 0
+    if curriculum != "none":
+        state = json.loads((checkpoint / CURRICULUM_STATE_NAME).read_text())
+        assert state["strategy"] == "gaussian" and state["seed"] == 0
 
     resumed = StepRecorder()
     trainer = grpo_trainer(tmp_path / "resumed", dataset=text_dataset(10), reward_funcs=resumed, **settings)

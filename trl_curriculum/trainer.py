@@ -13,7 +13,10 @@ is TRL's, with three small additions around it:
   trainer state (the same place TRL keeps its adaptive-entropy state), so a resume needs nothing else;
 - ``__init__`` validates the difficulty column and the settings, so bad input fails before the first step.
 
-``curriculum="none"`` leaves TRL's ``RepeatSampler`` untouched.
+``curriculum="none"`` keeps TRL's ``RepeatSampler``, with one fix: a resume replays the permutations of the
+epochs already trained on its generator (``train``), as an uninterrupted run draws them. transformers no longer
+replays skipped epochs and the sampler's generator is not in the checkpoint's RNG state, so a run resumed in its
+second epoch would otherwise repeat the first epoch's prompt order.
 """
 
 from __future__ import annotations
@@ -25,12 +28,13 @@ import math
 import os
 import zipfile
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import torch
 from torch.utils.data import IterableDataset
-from transformers.trainer_utils import PREFIX_CHECKPOINT_DIR
+from transformers.trainer_utils import PREFIX_CHECKPOINT_DIR, get_last_checkpoint
 from trl import GRPOConfig, GRPOTrainer, RLOOConfig, RLOOTrainer
 
 from .adaptive import AdaptiveMu
@@ -844,7 +848,11 @@ class CurriculumTrainerMixin:
 
     def _get_train_sampler(self, dataset=None):
         if self.curriculum_sampler is None:
-            return super()._get_train_sampler(dataset)
+            sampler = super()._get_train_sampler(dataset)
+            if getattr(sampler, "shuffle", False) and isinstance(getattr(sampler, "generator", None), torch.Generator):
+                for _ in range(getattr(self, "_epochs_to_replay", 0)):  # one permutation per epoch trained
+                    torch.randperm(sampler.num_samples, generator=sampler.generator)
+            return sampler
         rows = len(self.train_dataset)
         if rows != self.curriculum_sampler.layout.num_rows:
             raise ValueError(
@@ -854,9 +862,25 @@ class CurriculumTrainerMixin:
         return self.curriculum_sampler
 
     # -- which chunk is training --------------------------------------------------------------------------------
-    def train(self, *args, **kwargs):
+    def train(self, resume_from_checkpoint=None, *args, **kwargs):
         self._curriculum_position = None  # re-derived from the (possibly resumed) global step at the first batch
-        return super().train(*args, **kwargs)
+        self._epochs_to_replay = self._epochs_trained_at(resume_from_checkpoint)
+        return super().train(resume_from_checkpoint, *args, **kwargs)
+
+    def _epochs_trained_at(self, checkpoint) -> int:
+        """Whole epochs a resumed run has trained (its checkpoint's ``epoch``), for TRL's own sampler to replay;
+        0 for a fresh run, a curriculum sampler (it resumes its own stream) or ``ignore_data_skip``."""
+        if self.curriculum_sampler is not None or self.args.ignore_data_skip or not checkpoint:
+            return 0
+        if checkpoint is True:
+            checkpoint = get_last_checkpoint(self.args.output_dir)
+            if checkpoint is None:
+                return 0  # transformers names the missing checkpoint
+        try:
+            epoch = json.loads((Path(checkpoint) / "trainer_state.json").read_text())["epoch"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return 0  # transformers refuses or names what it cannot load
+        return int(math.floor(float(epoch) + 1e-9)) if isinstance(epoch, (int, float)) else 0
 
     def _current_chunk(self) -> ChunkDraw:
         """The chunk of the micro-batch about to be trained, advancing the stream position by one batch."""
