@@ -129,6 +129,15 @@ class HeldOut(TrainerCallback):
                 self.progress.save(state.global_step, self.curve, self.elapsed())
 
 
+def _trainer_state(checkpoint: Path) -> dict | None:
+    """A checkpoint's ``trainer_state.json``, or None when it is missing or torn."""
+    try:
+        state = json.loads((checkpoint / "trainer_state.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return state if isinstance(state, dict) else None
+
+
 class RunProgress:
     """What a run has recorded by a step, beside its trainer checkpoints, so that a run killed mid-way (a session
     ending) resumes from its last checkpoint instead of from step 0: the held-out curve, every training group's
@@ -141,7 +150,7 @@ class RunProgress:
         self.folder, self.identity = Path(folder), identity
         self.curve: list[dict] = []
         self.groups: list[list[dict]] = []
-        self.seconds, self.checkpoint = 0.0, None
+        self.seconds, self.checkpoint, self.log_history = 0.0, None, []
         self.recorder: GroupRecorder | None = None  # set by run_arm: its groups are saved with each record
         self._load()
 
@@ -153,15 +162,17 @@ class RunProgress:
         for checkpoint in self.folder.glob("checkpoint-*"):
             step = checkpoint.name.removeprefix("checkpoint-")
             record = self.folder / f"progress-{step}.json"
-            if step.isdigit() and (checkpoint / "trainer_state.json").exists() and record.exists():
-                complete.append((int(step), checkpoint, record))
+            if step.isdigit() and record.exists():
+                trainer_state = _trainer_state(checkpoint)  # written last: a checkpoint killed mid-save has none
+                if trainer_state is not None and trainer_state.get("global_step") == int(step):
+                    complete.append((int(step), checkpoint, record, trainer_state))
         if not complete:
             parts = sorted(p.name for p in self.folder.iterdir())
             if parts:  # checkpoints without their records (or the reverse): nothing to resume from
                 print(f"    {self.folder}: no checkpoint with its record among {parts}; the run starts from step 0.")
                 shutil.rmtree(self.folder)
             return
-        step, checkpoint, record = max(complete)
+        step, checkpoint, record, trainer_state = max(complete, key=lambda found: found[0])
         try:
             saved = json.loads(record.read_text())
         except (OSError, json.JSONDecodeError) as error:
@@ -188,6 +199,7 @@ class RunProgress:
                 f"delete {self.folder} to run it from step 0."
             )
         self.curve, self.groups, self.seconds, self.checkpoint = curve, groups, float(seconds), checkpoint
+        self.log_history = trainer_state.get("log_history", [])
 
     def save(self, step: int, curve: list[dict], seconds: float) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -511,21 +523,25 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: 
     if progress is not None:
         progress.recorder = recorder
     pool = trial["pool"]
-    trainer = CurriculumGRPOTrainer(
-        model=trial["model"](),
-        args=config,
-        reward_funcs=recorder,
-        train_dataset=pool.add_column("row_id", list(range(len(pool)))),
-        processing_class=trial["tokenizer"],
-        callbacks=[held],
-    )
-    for quiet in (PrinterCallback, ProgressCallback):
-        trainer.remove_callback(quiet)
     resume = None if progress is None or progress.checkpoint is None else str(progress.checkpoint)
-    if resume:
-        print(f"    seed {seed} {arm}: resuming from {resume} (step {held.curve[-1]['step']})", flush=True)
-    trainer.train(resume_from_checkpoint=resume)
-    history = trainer.state.log_history
+    if resume and held.curve[-1]["step"] >= args.steps:  # killed after its last checkpoint: nothing left to train
+        print(f"    seed {seed} {arm}: finished at {resume}", flush=True)
+        history = progress.log_history
+    else:
+        trainer = CurriculumGRPOTrainer(
+            model=trial["model"](),
+            args=config,
+            reward_funcs=recorder,
+            train_dataset=pool.add_column("row_id", list(range(len(pool)))),
+            processing_class=trial["tokenizer"],
+            callbacks=[held],
+        )
+        for quiet in (PrinterCallback, ProgressCallback):
+            trainer.remove_callback(quiet)
+        if resume:
+            print(f"    seed {seed} {arm}: resuming from {resume} (step {held.curve[-1]['step']})", flush=True)
+        trainer.train(resume_from_checkpoint=resume)
+        history = trainer.state.log_history
     zero = [h["frac_reward_zero_std"] for h in history if "frac_reward_zero_std" in h]
     lengths = [h["completions/mean_length"] for h in history if "completions/mean_length" in h]
     rewards = [c["reward"] for c in held.curve]
@@ -843,10 +859,15 @@ def main():
     results = [] if args.quick else finished_runs(runs_path, job, arm_config)
     done = {(r["arm"], r["seed"]) for r in results}
     checkpointing = (real if args.run_checkpoints is None else args.run_checkpoints) and not args.quick
+    if checkpointing and args.steps % args.eval_every:
+        raise SystemExit(
+            f"--run-checkpoints checkpoints at each held-out scoring, so --steps ({args.steps}) must be a multiple "
+            f"of --eval-every ({args.eval_every}), or pass --no-run-checkpoints."
+        )
     runs_folder = Path(args.cache) / "runs" / stem
 
     def progress_of(arm, seed):
-        identity = {"job": job, "arm": arm, "arm_config": arm_config(arm), "seed": seed}
+        identity = {"job": job, "arm": arm, "arm_config": arm_config(arm), "seed": seed, "device": args.device}
         return RunProgress(runs_folder / f"{arm}-{seed}", json.loads(json.dumps(identity)))
 
     for arm, seed in done:  # a finished run's checkpoints (a kill after its line was written) are not needed

@@ -96,18 +96,20 @@ def test_group_statistics_split_zero_spread_groups_by_kind_and_half():
 def route_trial(tmp_path):
     efficacy = pytest.importorskip("curriculum_efficacy")
     args = argparse.Namespace(
-        pool=400, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
+        pool=120, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
         prompts_per_step=8, generations=8, device="cpu",
     )  # fmt: skip
     setting = efficacy.SETTINGS["balanced"]("balanced", args)
     return efficacy, args, setting, setting.prepare(0, tmp_path)
 
 
-def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch):
+@pytest.mark.parametrize("arm", ["thompson", "none"])
+def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch, arm):
+    # 120 prompts, 8 a step: 15 steps an epoch, so the kill after step 20 falls in the second epoch
     efficacy, args, setting, trial = route_trial(tmp_path)
-    whole = efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path / "whole")
-    identity = {"job": {"setting": "balanced"}, "arm": "thompson", "seed": 0}
-    folder = tmp_path / "runs" / "thompson-0"
+    whole = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path / "whole")
+    identity = {"job": {"setting": "balanced"}, "arm": arm, "seed": 0}
+    folder = tmp_path / "runs" / f"{arm}-0"
 
     def killed(self, args, state, control, **kwargs):
         if state.global_step == 20:  # after step 20's scoring and checkpoint, before step 21
@@ -116,20 +118,24 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     with monkeypatch.context() as patched:
         patched.setattr(efficacy.HeldOut, "on_step_begin", killed, raising=False)
         with pytest.raises(KeyboardInterrupt):
-            efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
+            efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
     assert [p.name for p in folder.glob("checkpoint-*")] == ["checkpoint-20"]  # the trainer keeps the last one
     assert (folder / "progress-20.json").exists()
     progress = efficacy.RunProgress(folder, identity)
     assert progress.checkpoint == folder / "checkpoint-20" and [c["step"] for c in progress.curve] == [0, 10, 20]
-    resumed = efficacy.run_arm("thompson", 0, setting, trial, args, tmp_path, progress)
-    assert resumed["curve"] == whole["curve"]  # the held-out scores at steps 0..30, the resumed ones included
-    assert resumed["groups"] == whole["groups"]  # every group's prompt and rewards: the same draws and samples
-    assert resumed["frac_reward_zero_std_per_step"] == whole["frac_reward_zero_std_per_step"]
+    resumed = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, progress)
+    measured = ("curve", "groups", "frac_reward_zero_std_per_step", "tokens_generated", "train_reward")
+    for key in measured:  # the held-out scores, every group's prompt and rewards, the trainer's own log
+        assert resumed[key] == whole[key], key
+    # killed after its last checkpoint, before its line was written: nothing is trained again, nothing changes
+    finished = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
+    assert all(finished[key] == whole[key] for key in measured)
     with pytest.raises(SystemExit, match="belongs to another run \\(differs in \\['seed'\\]\\)"):
         efficacy.RunProgress(folder, {**identity, "seed": 1})
     record = json.loads((folder / "progress-30.json").read_text())
     (folder / "progress-30.json").write_text(json.dumps({**record, "curve": record["curve"][:-1]}))
     with pytest.raises(SystemExit, match="progress-30.json: expected the held-out curve through step 30"):
         efficacy.RunProgress(folder, identity)
-    (folder / "progress-30.json").unlink()  # a checkpoint without its record: not resumed, and cleared
+    (folder / "checkpoint-30" / "trainer_state.json").write_text('{"global_st')  # torn while saved
+    (folder / "progress-30.json").unlink()  # a checkpoint without a usable state or record: cleared
     assert efficacy.RunProgress(folder, identity).checkpoint is None and not folder.exists()
