@@ -47,11 +47,10 @@ def episode_metrics(
     path = sum(math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) for a, b in zip(trajectory, trajectory[1:]))
     success = distances[-1] <= SUCCESS_DISTANCE_M
     if released_spl_from is None:
-        shortest = distances[0]
-        spl = float(success) * shortest / max(path, shortest) if max(path, shortest) > 0 else float(success)
+        shortest, nothing_to_fly = distances[0], float(success)
     else:
-        shortest = math.hypot(released_spl_from.x_m - tx, released_spl_from.y_m - ty)
-        spl = float(success) * shortest / max(path, shortest) if max(path, shortest) > 0 else 0.0
+        shortest, nothing_to_fly = math.hypot(released_spl_from.x_m - tx, released_spl_from.y_m - ty), 0.0
+    spl = float(success) * shortest / max(path, shortest) if max(path, shortest) > 0 else nothing_to_fly
     return EpisodeMetrics(
         ne_m=distances[-1],
         success=success,

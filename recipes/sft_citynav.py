@@ -107,13 +107,14 @@ class SFTCityNavArguments(CityNavTrainingArguments):
 def main(script_args, training_args, model_args):
     task = "sft_completion" if script_args.sft_loss == "response" else "sft"
     if script_args.sft_answers == "released":  # checked whole before the model loads
+        demonstrations = script_args.demonstrations_path()
         dataset = load_demonstrations(
-            script_args.demonstrations_path(),
+            demonstrations,
             script_args.demonstrations_image_root,
             prompt_completion=script_args.sft_loss == "response",
             limit=script_args.train_limit,
         )
-        print(f"Training on {len(dataset)} released demonstrations from {script_args.demonstrations_path()}.")
+        print(f"Training on {len(dataset)} released demonstrations from {demonstrations}.")
         model, processor, tiny = load_vision_model(
             model_args, script_args.tiny_max_image_tokens, script_args.max_pixels
         )
