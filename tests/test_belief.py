@@ -116,6 +116,20 @@ def test_one_observed_prompt_tells_its_peers_nothing_and_is_not_counted_twice():
     assert (a[1], c[1]) == (0.5, 0.5)
 
 
+def test_the_peers_concentration_is_read_from_faded_evidence_without_bias():
+    # 400 prompts whose pass rates spread as Beta(2, 2) (concentration 4), one group of 8 each, observed over 100
+    # steps: their evidence has faded to 0.34-1 of its trials by step 100, but each rate is as noisy as its 8
+    # completions made it; reading the faded trials as the noise's sample size overstates the concentration (~6)
+    rng = np.random.default_rng(3)
+    b = belief(rows=400, half_life_steps=64.0, peer_strength=1e6)
+    rates = rng.beta(2.0, 2.0, 400)
+    for step, rows in enumerate(np.array_split(rng.permutation(400), 100)):
+        b.observe(step, step, rows, rng.binomial(8, rates[rows]).astype(float), np.full(rows.size, G))
+    at = b.at(100, b.groups(None))
+    concentration = at.group_alpha[0] + at.group_beta[0]  # an unseen prompt's base: Beta(k mu, k (1 - mu))
+    assert 3.3 < concentration < 4.7
+
+
 def test_the_kernel_carries_a_neighbouring_levels_evidence():
     near = {}
     for bandwidth in (0.0, 0.5):
@@ -177,6 +191,9 @@ def test_a_checkpoint_restores_the_same_belief_and_refuses_what_it_cannot_contin
     torn = {**arrays, "belief_wins_0": arrays["belief_trials_0"] + 1}
     with pytest.raises(ValueError, match=r"observation 0 \(belief_\*_0\): successes must lie in \[0, trials\]"):
         belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, torn, 11, 11)
+    inflated = {**arrays, "belief_squared_weight_trials": arrays["belief_squared_weight_trials"] + 5.0}
+    with pytest.raises(ValueError, match="belief_squared_weight_trials' holds .* more than that row's trials"):
+        belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, inflated, 11, 11)
     late = {**arrays, "belief_last_seen": np.full_like(arrays["belief_last_seen"], 99)}
     with pytest.raises(ValueError, match="belief_last_seen"):
         belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, late, 11, 11)
@@ -222,12 +239,12 @@ def test_a_fold_that_takes_the_carried_state_makes_the_base_reapplying_makes(del
         rows = rng.choice(80, 6, replace=False)
         outcome = rng.integers(0, 5, 6).astype(float)
         drawn.evidence_through(step - delay)  # what a draw at this step does first: it must leave the base alone
-        for name in ("rows", "successes", "failures", "last_seen"):
+        for name in ("rows", "successes", "failures", "squared_weight_trials", "last_seen"):
             assert np.array_equal(getattr(drawn, name), getattr(plain, name)), (step, name)
         for b in (drawn, plain):
             b.observe(step, step, rows, outcome, np.full(6, 4.0))
             b.fold(step - delay)
-        for name in ("rows", "successes", "failures", "last_seen"):
+        for name in ("rows", "successes", "failures", "squared_weight_trials", "last_seen"):
             assert np.array_equal(getattr(drawn, name), getattr(plain, name)), (step, name)
         one, two = drawn.at(step + 1 - delay, groups), plain.at(step + 1 - delay, groups)
         plain._carried = None  # plain folds by applying the observations again, never from a carried state
@@ -246,8 +263,8 @@ def test_the_sparse_evidence_is_each_rows_observations_faded_by_their_ages():
     rng = np.random.default_rng(7)
     log = []
 
-    def faded(value, gap):
-        return 0.0 if gap > horizon else value * 2.0 ** (-gap / half_life)
+    def faded(value, gap, power=1):  # power 2: a squared weight
+        return 0.0 if gap > horizon else value * 2.0 ** (-power * gap / half_life)
 
     for step in range(40):
         rows = rng.choice(500, 9, replace=False)
@@ -259,15 +276,21 @@ def test_the_sparse_evidence_is_each_rows_observations_faded_by_their_ages():
         expected = {}
         for seen, row, won in log:
             if seen <= through:
-                last, old_wins, old_losses = expected.get(row, (seen, 0.0, 0.0))
+                last, old_wins, old_losses, old_squared = expected.get(row, (seen, 0.0, 0.0, 0.0))
                 gap = seen - last
-                expected[row] = (seen, faded(old_wins, gap) + won, faded(old_losses, gap) + 4.0 - won)
+                expected[row] = (
+                    seen,
+                    faded(old_wins, gap) + won,
+                    faded(old_losses, gap) + 4.0 - won,
+                    faded(old_squared, gap, power=2) + 4.0,
+                )
         expected = {
-            row: (faded(w, through - last), faded(lo, through - last))
-            for row, (last, w, lo) in expected.items()
+            row: (faded(w, through - last), faded(lo, through - last), faded(q, through - last, power=2))
+            for row, (last, w, lo, q) in expected.items()
             if through - last <= horizon
         }
-        got_rows, got_wins, got_losses = b.evidence_through(through)
+        got_rows, *got = b._faded_evidence(through)
         assert got_rows.tolist() == sorted(expected)
-        assert got_wins == pytest.approx([expected[r][0] for r in got_rows.tolist()], rel=1e-12, abs=1e-12)
-        assert got_losses == pytest.approx([expected[r][1] for r in got_rows.tolist()], rel=1e-12, abs=1e-12)
+        for kind, values in enumerate(got):  # successes, failures, squared-weight trials
+            want = [expected[r][kind] for r in got_rows.tolist()]
+            assert values == pytest.approx(want, rel=1e-12, abs=1e-12), kind

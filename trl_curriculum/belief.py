@@ -1,8 +1,9 @@
 """Each prompt's pass-rate belief, for the model-aware curricula: what the model at step t likely scores on it.
 
 The model moves while it trains, so every piece of evidence counts less as optimizer steps pass, whether or not
-its prompt is drawn again: an observation made ``a`` steps ago weighs ``2^(-a / half_life_steps)``, and nothing
-older than ``HORIZON_HALF_LIVES`` half-lives counts at all. Prompt i's belief at step t is
+its prompt is drawn again: an observation made ``a`` steps ago weighs ``2^(-a / half_life_steps)``, and a prompt
+whose newest observation is older than ``HORIZON_HALF_LIVES`` half-lives holds no evidence at all (the older groups
+of a prompt observed since go on fading, already below ``2^-HORIZON_HALF_LIVES``). Prompt i's belief at step t is
 
     Beta(a_i + c_t n0 p0_i + W_i,   b_i + c_t n0 (1 - p0_i) + L_i)
 
@@ -38,8 +39,9 @@ from . import checkpoint_fields as fields
 from .beta import JEFFREYS
 from .step_log import StepKeyedLog
 
-# Evidence older than this many half-lives (a weight below 2^-6: a group of 8 completions worth an eighth of one)
-# counts as none: the rows with evidence are then those observed within the horizon, however long the run.
+# A row whose newest evidence is older than this many half-lives (a weight below 2^-6: a group of 8 completions
+# worth an eighth of one) holds none: the rows with evidence are then those observed within the horizon, however
+# long the run.
 HORIZON_HALF_LIVES = 6
 
 
@@ -150,8 +152,9 @@ class PassRateBelief(StepKeyedLog):
     Evidence: each completion of an observed group adds a success and a failure of weights ``r`` and ``1 - r``,
     with ``r`` the completion's normalised reward (the default: it needs no threshold and is exactly the
     pass/fail count for a binary reward) or ``r = 1[reward >= threshold]`` when a ``success_threshold`` is set.
-    It is kept for the rows observed within the horizon only (sorted sparse arrays: successes, failures, each
-    faded to the step the row was last observed at, and that step), so every operation costs O(those rows).
+    It is kept for the rows observed within the horizon only (sorted sparse arrays: successes, failures and
+    squared-weight trials, each faded to the step the row was last observed at, and that step), so every operation
+    costs O(those rows).
 
     Args:
         num_rows (`int`): Rows of the training set.
@@ -219,6 +222,9 @@ class PassRateBelief(StepKeyedLog):
         self.rows = np.zeros(0, dtype=np.int64)
         self.successes = np.zeros(0)
         self.failures = np.zeros(0)
+        # the trials weighted by their weight squared, sum_g w_g^2 t_g: the faded pass rate's binomial noise is
+        # p (1 - p) sum_g w_g^2 t_g / (sum_g w_g t_g)^2, which the peers' concentration estimate needs
+        self.squared_weight_trials = np.zeros(0)
         self.last_seen = np.zeros(0, dtype=np.int64)
         self._carried: tuple | None = None  # (key, restores, state) of the last state_through
 
@@ -264,21 +270,22 @@ class PassRateBelief(StepKeyedLog):
         return None
 
     def _base(self, copy):
-        state = (self.rows, self.successes, self.failures, self.last_seen)
+        state = (self.rows, self.successes, self.failures, self.squared_weight_trials, self.last_seen)
         return tuple(a.copy() for a in state) if copy else state
 
     def _set_base(self, state):
-        self.rows, self.successes, self.failures, self.last_seen = state
+        self.rows, self.successes, self.failures, self.squared_weight_trials, self.last_seen = state
 
     def _apply(self, evidence, step, indices, successes, trials):
         """One chunk's outcomes at ``step`` on top of the sparse evidence: a row seen before keeps its evidence
         faded by the steps since it was last seen (times ``decay``) plus the new outcomes; a row seen for the first
         time is inserted in order. O(rows with evidence)."""
-        rows, wins, losses, last = evidence
+        rows, wins, losses, squared, last = evidence
         keep = trials > 0
         order = np.argsort(indices[keep], kind="stable")
         indices, successes = indices[keep][order], successes[keep][order]
-        failures = trials[keep][order] - successes
+        failures = np.maximum(trials[keep][order] - successes, 0.0)
+        observed = successes + failures
         at = np.searchsorted(rows, indices)
         present = np.zeros(indices.size, dtype=bool)
         inside = at < rows.size
@@ -286,13 +293,14 @@ class PassRateBelief(StepKeyedLog):
         hit = at[present]
         carried = self.decay * self.fade(step - last[hit])
         wins[hit] = carried * wins[hit] + successes[present]
-        losses[hit] = carried * losses[hit] + np.maximum(failures[present], 0.0)
+        losses[hit] = carried * losses[hit] + failures[present]
+        squared[hit] = carried * carried * squared[hit] + observed[present]
         last[hit] = step
         fresh = ~present
         if not fresh.any():
-            return rows, wins, losses, last
-        new = (indices[fresh], successes[fresh], np.maximum(failures[fresh], 0.0), step)
-        return _insert_sorted((rows, wins, losses, last), at[fresh], new)
+            return rows, wins, losses, squared, last
+        new = (indices[fresh], successes[fresh], failures[fresh], observed[fresh], step)
+        return _insert_sorted((rows, wins, losses, squared, last), at[fresh], new)
 
     def fold(self, through_step: int) -> None:
         """Merge observations at steps <= ``through_step`` into the base, and drop the rows whose evidence is past
@@ -312,11 +320,10 @@ class PassRateBelief(StepKeyedLog):
         if self.rows.size:
             live = through_step - self.last_seen <= self.horizon_steps
             if not live.all():
-                self.rows, self.successes = self.rows[live], self.successes[live]
-                self.failures, self.last_seen = self.failures[live], self.last_seen[live]
+                self._set_base(tuple(a[live] for a in self._base(copy=False)))
         carried = self._carried
         if carried is not None and carried[1] == self.restores:  # the same rows leave it: still base + pending
-            live = through_step - carried[2][3] <= self.horizon_steps
+            live = through_step - carried[2][-1] <= self.horizon_steps
             if not live.all():
                 self._carried = (carried[0], carried[1], tuple(a[live] for a in carried[2]))
 
@@ -338,26 +345,29 @@ class PassRateBelief(StepKeyedLog):
     def evidence_through(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(rows, successes, failures)`` of every observation made at steps <= ``step``, faded to ``step``
         (rows whose evidence is past the horizon left out)."""
-        rows, wins, losses, last = self.state_through(step)
+        return self._faded_evidence(step)[:3]
+
+    def _faded_evidence(self, step: int) -> tuple[np.ndarray, ...]:
+        """``evidence_through`` and each row's squared-weight trials faded to ``step`` (by the weight squared)."""
+        rows, wins, losses, squared, last = self.state_through(step)
         weight = self.fade(step - last)
         live = weight > 0
-        if live.all():
-            return rows, wins * weight, losses * weight
-        # the carried state keeps them (it stays the base plus the pending observations, for the fold); the next
-        # fold drops them from the base, past the horizon for every later step
-        weight = weight[live]
-        return rows[live], wins[live] * weight, losses[live] * weight
+        if not live.all():
+            # the carried state keeps them (it stays the base plus the pending observations, for the fold); the
+            # next fold drops them from the base, past the horizon for every later step
+            rows, wins, losses, squared, weight = rows[live], wins[live], losses[live], squared[live], weight[live]
+        return rows, wins * weight, losses * weight, squared * (weight * weight)
 
     # -- the belief at a step -------------------------------------------------------------------------------
     def at(self, step: int, groups: PriorGroups) -> BeliefAt:
         """The belief from every observation made at steps <= ``step``, faded to ``step``."""
-        rows, wins, losses = self.evidence_through(step)
+        rows, wins, losses, squared = self._faded_evidence(step)
         group = groups.group_of_row[rows]
         count = groups.level.size
         column = self.prior_strength * self.column_weight(step) if groups.informative else 0.0
         column_alpha, column_beta = column * groups.level, column * (1.0 - groups.level)
         if self.peer_strength > 0 and rows.size:
-            sums = self._level_sums(groups, group, wins, losses)
+            sums = self._level_sums(groups, group, wins, losses, squared)
             peer_wins, peer_losses = sums[3], sums[1] - sums[3]
             # what peers can be worth: their concentration (NaN: unknown) capped by peer_strength
             kappa = self._peer_concentration(sums)
@@ -376,14 +386,18 @@ class PassRateBelief(StepKeyedLog):
         return BeliefAt(step, groups, rows, alpha, beta, group_alpha + column_alpha, group_beta + column_beta, free)
 
     @staticmethod
-    def _level_sums(groups: PriorGroups, group, wins, losses) -> np.ndarray:
-        """Per level, kernel-weighted over the neighbouring levels: prompts with evidence, trials, squared trials,
-        successes and ``trials * rate^2`` (rows ``0..4``)."""
+    def _level_sums(groups: PriorGroups, group, wins, losses, squared) -> np.ndarray:
+        """Per level, kernel-weighted over the neighbouring levels: prompts with evidence, (faded) trials ``n``,
+        ``n^2``, successes, ``n * rate^2``, each rate's noise in trials ``q / n`` (``q`` its squared-weight trials:
+        1 per prompt when nothing is faded) and ``q`` (rows ``0..6``)."""
         count = groups.level.size
         trials = wins + losses
-        squared_rate_trials = np.divide(wins * wins, trials, out=np.zeros_like(trials), where=trials > 0)
+        observed = trials > 0
+        squared_rate_trials = np.divide(wins * wins, trials, out=np.zeros_like(trials), where=observed)
+        noise = np.divide(squared, trials, out=np.zeros_like(trials), where=observed)
+        values = (trials, trials * trials, wins, squared_rate_trials, noise, squared)
         sums = [np.bincount(group, minlength=count).astype(np.float64)]
-        sums += [np.bincount(group, v, minlength=count) for v in (trials, trials * trials, wins, squared_rate_trials)]
+        sums += [np.bincount(group, v, minlength=count) for v in values]
         return np.stack(sums) @ groups.kernel.T
 
     @staticmethod
@@ -392,15 +406,23 @@ class PassRateBelief(StepKeyedLog):
         prompts with evidence by the method of moments (the spread of their observed rates beyond binomial noise;
         the neighbouring levels' moments weighted in by the kernel: ``sums`` from ``_level_sums``). Peers that agree
         (a level learnt, or failed, alike on every prompt) give a large kappa, peers that differ (solved and
-        unsolved prompts mixed) a small one; NaN where fewer than two prompts hold evidence (nothing to tell)."""
-        prompts, n, n2, x, weighted_square = sums
+        unsolved prompts mixed) a small one; NaN where fewer than two prompts hold evidence (nothing to tell).
+        kappa describes the level: every prompt with evidence counts in it, the one whose base it becomes too.
+
+        A faded rate ``p_i`` (faded trials ``n_i``, squared-weight trials ``q_i``) has binomial noise
+        ``p (1 - p) / nu_i``, ``nu_i = n_i^2 / q_i`` its effective trials: fading shrinks ``n_i`` but not the noise
+        of the completions behind it, so the noise is counted in ``q_i``, not in ``n_i`` (which would read faded
+        evidence as noisier than it is and overstate kappa). With ``v_i = 1 / nu_i``:
+        ``E[sum n_i (p_i - mean)^2] = mean (1 - mean) (s + rho (n - n2 / n - s))``, ``s = sum n_i v_i - sum q_i / n``,
+        ``rho = 1 / (1 + kappa)``; unfaded (``q_i = n_i``) ``s = m - 1``, the classic estimate."""
+        prompts, n, n2, x, weighted_square, noise, squared = sums
         mean = np.divide(x, n, out=np.zeros_like(n), where=n > 0)
         spread = weighted_square - n * mean * mean  # sum of n_i (p_i - mean)^2
         variance = mean * (1.0 - mean)
-        # E[spread] = mean (1 - mean) ((m - 1) + rho (n - m - n2 / n + 1)), rho = 1 / (1 + kappa)
-        room = n - prompts - np.divide(n2, n, out=np.zeros_like(n), where=n > 0) + 1.0
+        expected_noise = noise - np.divide(squared, n, out=np.zeros_like(n), where=n > 0)
+        room = n - np.divide(n2, n, out=np.zeros_like(n), where=n > 0) - expected_noise
         informative = (prompts >= 2.0 - 1e-9) & (room > 1e-9)
-        excess = np.divide(spread, variance, out=np.zeros_like(spread), where=variance > 1e-12) - (prompts - 1.0)
+        excess = np.divide(spread, variance, out=np.zeros_like(spread), where=variance > 1e-12) - expected_noise
         rho = np.divide(excess, room, out=np.ones_like(room), where=informative).clip(0.0, 1.0)
         kappa = np.divide(1.0, rho, out=np.full_like(rho, np.inf), where=rho > 0) - 1.0
         return np.where(informative, kappa, np.nan)
@@ -425,6 +447,7 @@ class PassRateBelief(StepKeyedLog):
             "belief_rows": self.rows,
             "belief_successes": self.successes,
             "belief_failures": self.failures,
+            "belief_squared_weight_trials": self.squared_weight_trials,
             "belief_last_seen": self.last_seen,
         }
         return {**self.settings(), **meta}, {**evidence, **arrays}
@@ -444,5 +467,13 @@ class PassRateBelief(StepKeyedLog):
             raise ValueError("array 'belief_rows' must hold distinct rows in increasing order")
         successes = fields.array(arrays, "belief_successes", np.float64, low=0.0, size=rows.size)
         failures = fields.array(arrays, "belief_failures", np.float64, low=0.0, size=rows.size)
+        squared = fields.array(arrays, "belief_squared_weight_trials", np.float64, low=0.0, size=rows.size)
+        above = squared > (successes + failures) * (1 + 1e-9) + 1e-9  # every weight is at most 1
+        if above.any():
+            at = int(np.flatnonzero(above)[0])
+            raise ValueError(
+                f"array 'belief_squared_weight_trials' holds {squared[at]!r} at position {at}, more than that row's "
+                f"trials {successes[at] + failures[at]!r}"
+            )
         last_seen = fields.array(arrays, "belief_last_seen", np.int64, low=0, high=self.last_step, size=rows.size)
-        self.rows, self.successes, self.failures, self.last_seen = rows, successes, failures, last_seen
+        self._set_base((rows, successes, failures, squared, last_seen))

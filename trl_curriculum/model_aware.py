@@ -58,7 +58,8 @@ class PassRateSampler(CurriculumSampler):
         return self.index_at(step, grouped)
 
     def belief_at(self, step: int) -> BeliefAt:
-        """The belief in force at ``step``."""
+        """The belief in force at ``step``: the one at the last step whose rewards are in (``update_delay_steps``
+        before), every piece of evidence in it, the column's too, faded to that step."""
         through = step - self.update_delay_steps
         groups = self.groups_at(step)
         key = (through, self.belief.through_key(through), self.belief.restores, id(groups))
