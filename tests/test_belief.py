@@ -191,6 +191,9 @@ def test_a_checkpoint_restores_the_same_belief_and_refuses_what_it_cannot_contin
     torn = {**arrays, "belief_wins_0": arrays["belief_trials_0"] + 1}
     with pytest.raises(ValueError, match=r"observation 0 \(belief_\*_0\): successes must lie in \[0, trials\]"):
         belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, torn, 11, 11)
+    earlier = {k: v for k, v in arrays.items() if k != "belief_squared_weight_trials"}  # an earlier version's
+    with pytest.raises(ValueError, match="no squared-weight trials .* written by an earlier trl-curriculum"):
+        belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, earlier, 11, 11)
     inflated = {**arrays, "belief_squared_weight_trials": arrays["belief_squared_weight_trials"] + 5.0}
     with pytest.raises(ValueError, match="belief_squared_weight_trials' holds .* more than that row's trials"):
         belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, inflated, 11, 11)

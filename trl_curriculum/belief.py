@@ -467,6 +467,13 @@ class PassRateBelief(StepKeyedLog):
             raise ValueError("array 'belief_rows' must hold distinct rows in increasing order")
         successes = fields.array(arrays, "belief_successes", np.float64, low=0.0, size=rows.size)
         failures = fields.array(arrays, "belief_failures", np.float64, low=0.0, size=rows.size)
+        if "belief_squared_weight_trials" not in arrays:
+            raise ValueError(
+                "the pass-rate belief holds no squared-weight trials (array 'belief_squared_weight_trials'): it was "
+                "written by an earlier trl-curriculum, before the belief counted them for the peers' concentration, "
+                "and what they would hold cannot be rebuilt from the faded totals. Resume with the version that "
+                "wrote it, or start the curriculum afresh."
+            )
         squared = fields.array(arrays, "belief_squared_weight_trials", np.float64, low=0.0, size=rows.size)
         above = squared > (successes + failures) * (1 + 1e-9) + 1e-9  # every weight is at most 1
         if above.any():
