@@ -8,7 +8,8 @@ budget; only the sampler differs. Per seed and arm: one CurriculumGRPOTrainer ru
 Reported per arm over seeds: final held-out score, the hardest level's, the curve's mean (area), completions
 generated to reach ``--target`` (the column's scoring included for the arms that read it), zero-spread groups
 (all correct / all wrong, first and second half), distinct prompts trained, tokens generated; and the per-seed
-differences against the better of the setting's baselines, with 95% t-intervals (df = seeds - 1).
+differences against the setting's baselines, each criterion against the baseline better at it, with 95%
+t-intervals (df = seeds - 1); the report, the goal check and the plot are ``efficacy_report.py``.
 
 Settings (``--setting``):
 
@@ -25,6 +26,7 @@ Settings (``--setting``):
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --pilot        # 2 arms x 3 seeds: ~2.5 h
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --seeds 8      # the campaign (resumable)
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda  # the same on a GPU
+    python benchmarks/curriculum_efficacy.py --setting smollm2-warm --report       # the table of the runs so far
     python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
@@ -43,7 +45,6 @@ import dataclasses
 import json
 import os
 import shutil
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -53,13 +54,12 @@ os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
 
 import numpy as np  # noqa: E402
 import route_task  # noqa: E402
-from efficacy_stats import detectable_effect, interval_cell, seeds_for_effect  # noqa: E402
+from efficacy_report import goal_report, level_table, pilot_report, plot, summarise  # noqa: E402
 from transformers import TrainerCallback  # noqa: E402
 from transformers.trainer_callback import PrinterCallback, ProgressCallback  # noqa: E402
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
 from trl_curriculum.files import append_line, cut_torn_tail, write_atomic  # noqa: E402
-from trl_curriculum.plots import plt  # noqa: E402
 from trl_curriculum.trainer import CURRICULUM_SETTINGS  # noqa: E402
 
 BASE_ARMS = {
@@ -338,6 +338,14 @@ class WarmSumsSetting:
     arms = ("none", "uniform", "gaussian", "learnability", "learnability-no-column", "thompson", "thompson-no-column")
     pilot_arms = ("none", "uniform")
     baselines = ("uniform", "none")
+    model_aware_arms = ("learnability", "learnability-no-column", "thompson", "thompson-no-column")
+    goal = {  # issue 25's, for a model-aware arm
+        "text": "a model-aware arm reaches the target with <= 0.7x the total completions of the better baseline, "
+        "its paired area gain's 95% interval above zero and >= 10 points fewer zero-spread groups, over >= 5 seeds",
+        "completions_ratio": 0.7,
+        "zero_spread_cut": 0.10,
+        "seeds": 5,
+    }
     metric = "held-out accuracy (greedy)"
     default_target = {"smollm2-warm": None}  # chosen from the pilot: see main()
     score_samples = 4
@@ -570,162 +578,6 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: 
     }
 
 
-def completions_to(run: dict, target: float) -> float | None:
-    """Completions the run's user paid to reach ``target`` on the held-out curve (training plus the column's
-    scoring); None when it never did."""
-    step = next((c["step"] for c in run["curve"] if c["reward"] >= target), None)
-    return None if step is None else step * run["completions_per_step"] + run["scoring_completions"]
-
-
-def mean_sd(values) -> str:
-    values = [v for v in values if v is not None]
-    if not values:
-        return "n/a"
-    sd = statistics.stdev(values) if len(values) > 1 else 0.0
-    return f"{statistics.mean(values):.3f} ± {sd:.3f}"
-
-
-def best_baseline(by_arm: dict, setting) -> str | None:
-    """The setting's baseline with the larger mean area (the one an arm must beat)."""
-    present = [b for b in setting.baselines if by_arm.get(b)]
-    return max(present, key=lambda b: statistics.mean(r["area"] for r in by_arm[b])) if present else None
-
-
-def summarise(results: list[dict], setting, target: float | None) -> tuple[str, dict]:
-    arms = [arm for arm in setting.arms if any(r["arm"] == arm for r in results)]
-    by_arm = {arm: [r for r in results if r["arm"] == arm] for arm in arms}
-    reference = best_baseline(by_arm, setting)
-    baseline = {r["seed"]: r for r in by_arm.get(reference, [])}
-    rows, summary = [], {"reference": reference, "target": target, "arms": {}}
-    for arm, runs in by_arm.items():
-        paired = [r for r in runs if r["seed"] in baseline]
-        reached = [completions_to(r, target) if target is not None else None for r in runs]
-        ratio = []
-        for r in paired if target is not None else []:
-            mine, theirs = completions_to(r, target), completions_to(baseline[r["seed"]], target)
-            ratio.append(None if mine is None or not theirs else mine / theirs)
-        s = summary["arms"][arm] = {
-            "seeds": [r["seed"] for r in runs],
-            "final_reward": [r["final_reward"] for r in runs],
-            "final_hard_reward": [r["final_hard_reward"] for r in runs],
-            "area": [r["area"] for r in runs],
-            "area_minus_reference": [r["area"] - baseline[r["seed"]]["area"] for r in paired],
-            "final_minus_reference": [r["final_reward"] - baseline[r["seed"]]["final_reward"] for r in paired],
-            "completions_to_target": reached,
-            "completions_ratio_to_reference": ratio,
-            "scoring_completions": runs[0]["scoring_completions"],
-            "seconds": [r["seconds"] for r in runs],
-        }
-        for key in ("zero_spread", "all_correct", "all_wrong"):
-            for half in ("first", "second"):
-                s[f"{key}_{half}"] = [r.get(f"{key}_{half}") for r in runs]
-        s["zero_spread_cut_vs_reference"] = [
-            (baseline[r["seed"]]["zero_spread_first"] + baseline[r["seed"]]["zero_spread_second"]) / 2
-            - (r["zero_spread_first"] + r["zero_spread_second"]) / 2
-            for r in paired
-            if "zero_spread_first" in r and "zero_spread_first" in baseline[r["seed"]]
-        ]
-        for key in ("distinct_prompts", "repicked_solved_share", "tokens_generated"):
-            s[key] = [r.get(key) for r in runs]
-        hit = [v for v in reached if v is not None]
-        reach_cell = f"{statistics.mean(hit):,.0f} ({len(hit)}/{len(reached)})" if hit else f"never (0/{len(reached)})"
-        ratios = [v for v in ratio if v is not None]
-        half_cell = " -> ".join(
-            f"{statistics.mean(s[f'all_correct_{h}']):.2f} / {statistics.mean(s[f'all_wrong_{h}']):.2f}"
-            for h in ("first", "second")
-        )
-        is_reference = arm == reference
-        cells = [
-            str(len(runs)),
-            mean_sd(s["final_reward"]),
-            mean_sd(s["final_hard_reward"]),
-            mean_sd(s["area"]),
-            "-" if is_reference else interval_cell(s["area_minus_reference"]),
-            "-" if is_reference else interval_cell(s["final_minus_reference"]),
-            reach_cell if target is not None else "-",
-            "1"
-            if is_reference
-            else (f"{statistics.mean(ratios):.2f} ({len(ratios)}/{len(ratio)})" if ratios else "-"),
-            half_cell,
-            "-" if is_reference else interval_cell(s["zero_spread_cut_vs_reference"]),
-            f"{statistics.mean(s['distinct_prompts']):.0f}",
-            f"{statistics.mean(s['repicked_solved_share']):.2f}",
-            f"{statistics.mean(s['tokens_generated']):,.0f}",
-            f"{s['scoring_completions']:,}" if s["scoring_completions"] else "-",
-        ]
-        rows.append(f"| {arm} | " + " | ".join(cells) + " |")
-    target_name = f"completions to {target} (incl. scoring; seeds)" if target is not None else "completions to target"
-    header = (
-        f"| arm | seeds | final {setting.metric} | hardest level | curve mean (area) | area - {reference} (paired, "
-        f"95% CI) | final - {reference} (paired, 95% CI) | {target_name} | x {reference}'s completions (paired) | "
-        "all-correct / all-wrong groups, 1st half -> 2nd half | zero-spread cut vs "
-        f"{reference} (95% CI) | distinct prompts | re-picks of a solved prompt | tokens generated | "
-        "scoring completions |\n|" + "---|" * 15
-    )
-    return header + "\n" + "\n".join(rows), summary
-
-
-def pilot_report(results: list[dict], setting, effect: float) -> str:
-    """The baselines' paired spread and the seed count it calls for (the campaign's sizing)."""
-    a, b = setting.baselines
-    first = {r["seed"]: r for r in results if r["arm"] == a}
-    second = {r["seed"]: r for r in results if r["arm"] == b}
-    seeds = sorted(set(first) & set(second))
-    if len(seeds) < 2:
-        return ""
-    diff = [first[s]["area"] - second[s]["area"] for s in seeds]
-    sd = statistics.stdev(diff)
-    need = seeds_for_effect(sd, effect)
-    finals = {arm: [r["final_reward"] for r in results if r["arm"] == arm] for arm in (a, b)}
-    return (
-        f"Pilot: area {a} - {b} over {len(seeds)} seeds: {interval_cell(diff)}, paired sd {sd:.4f}; "
-        f"{len(seeds)} seeds detect {detectable_effect(sd, len(seeds)):.3f} at 80% power; a minimal detectable "
-        f"area effect of {effect} needs {need} seeds. Final {a} {mean_sd(finals[a])}, {b} {mean_sd(finals[b])}."
-    )
-
-
-def level_table(results: list[dict], setting) -> str:
-    """Held-out score by level at each evaluation, mean over seeds (settings whose scores have levels)."""
-    keys = sorted(k for k in results[0]["curve"][0] if k.startswith("level"))
-    if not keys:
-        return ""
-    lines = ["| arm | step | " + " | ".join(keys) + " | all |", "|---|---|" + "---|" * (len(keys) + 1)]
-    for arm in setting.arms:
-        curves = [r["curve"] for r in results if r["arm"] == arm]
-        if not curves:
-            continue
-        for i, point in enumerate(curves[0]):
-            values = [np.mean([c[i][k] for c in curves]) for k in keys + ["reward"]]
-            lines.append(f"| {arm} | {point['step']} | " + " | ".join(f"{v:.3f}" for v in values) + " |")
-    return "\n".join(lines)
-
-
-def plot(results: list[dict], setting, out_png: Path) -> None:
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    for arm in setting.arms:
-        runs = [r for r in results if r["arm"] == arm]
-        if not runs:
-            continue
-        # what the user paid: training completions plus the column's scoring, for the arms that read it
-        completions = [
-            c["step"] * runs[0]["completions_per_step"] + runs[0]["scoring_completions"] for c in runs[0]["curve"]
-        ]
-        values = np.array([[c["reward"] for c in r["curve"]] for r in runs])
-        mean, sd = values.mean(0), values.std(0)
-        ax.plot(completions, mean, label=arm, lw=1.8)
-        ax.fill_between(completions, mean - sd, mean + sd, alpha=0.12)
-    ax.set(
-        xlabel="completions generated (training + the column's scoring)",
-        ylabel=setting.metric,
-        title=f"{setting.metric} vs completions (mean ± sd over seeds)",
-    )
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out_png, dpi=120)
-    plt.close(fig)
-
-
 def job_of(args, setting) -> dict:
     keys = ("setting", "steps", "eval_every", "prompts_per_step", "generations", "lr", "sigma")
     return {**{k: getattr(args, k) for k in keys}, **setting.job()}
@@ -791,6 +643,11 @@ def main():
     parser.add_argument("--quick", action="store_true", help="smoke test: 1 seed, 30 steps, small sets (no claim)")
     parser.add_argument("--setting", default="balanced", choices=list(SETTINGS), help="pool, model and reward")
     parser.add_argument("--pilot", action="store_true", help="the baselines only, and the seed count they call for")
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="write the report from the runs file's finished runs and train nothing (a campaign's state so far)",
+    )
     parser.add_argument("--seeds", type=int, default=None, help="seeds (default: 5; smollm2-warm: 3)")
     parser.add_argument("--steps", type=int, default=None, help="optimizer steps per run (default 300; smollm2 100)")
     parser.add_argument("--eval-every", type=int, default=None, help="held-out evaluation interval (25; smollm2 10)")
@@ -833,6 +690,8 @@ def main():
             raise SystemExit(
                 f"--quick is the route task's CI smoke run; the {args.setting} setting has no quick form."
             )
+        if args.report:
+            raise SystemExit("--report reads a runs file; the --quick smoke run keeps none.")
         args.seeds, args.steps, args.eval_every, args.pool, args.held_out, args.sft_steps = 1, 30, 10, 400, 100, 120
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -858,6 +717,8 @@ def main():
 
     results = [] if args.quick else finished_runs(runs_path, job, arm_config)
     done = {(r["arm"], r["seed"]) for r in results}
+    if args.report and not results:
+        raise SystemExit(f"--report: {runs_path} holds no finished run of this job yet.")
     checkpointing = (real if args.run_checkpoints is None else args.run_checkpoints) and not args.quick
     if checkpointing and args.steps % args.eval_every:
         raise SystemExit(
@@ -875,7 +736,7 @@ def main():
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:
         for seed in range(args.seeds):
-            todo = [arm for arm in setting.arms if (arm, seed) not in done]
+            todo = [] if args.report else [arm for arm in setting.arms if (arm, seed) not in done]
             if not todo:
                 continue
             trial = setting.prepare(seed, Path(workdir))
@@ -898,14 +759,17 @@ def main():
     described = (
         f"setting {args.setting}: {args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x "
         f"{args.generations} generations per step, lr {setting.training_config()['learning_rate']}, sigma "
-        f"{args.sigma}; training time {minutes:.1f} min in all "
-        f"(this invocation {(time.perf_counter() - started) / 60:.1f} min)"
+        f"{args.sigma}; {len(results)} of {len(setting.arms) * args.seeds} runs finished; training time "
+        f"{minutes:.1f} min in all (this invocation {(time.perf_counter() - started) / 60:.1f} min)"
     )
-    pilot = pilot_report(results, setting, args.effect) if len(setting.baselines) == 2 else ""
-    levels = level_table(results, setting)
+    pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
+    levels = level_table(results, setting.arms)
+    goal = getattr(setting, "goal", None)
+    verdict = goal_report(summary, setting.model_aware_arms, goal) if goal and target is not None else ""
     text = "\n".join(
         [f"# Curriculum efficacy{' (quick smoke run: no claim)' if args.quick else ''}", "", described, "", table, ""]
         + ([pilot, ""] if pilot else [])
+        + ([f"## The goal: {goal['text']}", "", verdict, ""] if verdict else [])
         + (["## Held-out score by level (mean over seeds)", "", levels, ""] if levels else [])
     )
     stem_out = out / (stem + ("_pilot" if args.pilot else ""))
@@ -915,7 +779,7 @@ def main():
         stem_out.with_suffix(".json"),
         json.dumps({"setting": described, "summary": summary, "runs": compact}, indent=1),
     )
-    plot(results, setting, stem_out.with_suffix(".png"))
+    plot(results, setting.arms, setting.metric, stem_out.with_suffix(".png"))
     print(text)
     print(f"Wrote {stem_out}.md, .json and .png")
 

@@ -139,3 +139,73 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     (folder / "checkpoint-30" / "trainer_state.json").write_text('{"global_st')  # torn while saved
     (folder / "progress-30.json").unlink()  # a checkpoint without a usable state or record: cleared
     assert efficacy.RunProgress(folder, identity).checkpoint is None and not folder.exists()
+
+
+def efficacy_run(arm, seed, rewards, *, scoring=0, zero=(0.5, 0.5)):
+    """A finished run as the runs file holds it: held-out ``rewards`` every 10 steps of 32 completions."""
+    curve = [{"step": 10 * i, "reward": r, "success": r, "hard_reward": 0.0} for i, r in enumerate(rewards)]
+    return {
+        "arm": arm, "seed": seed, "curve": curve, "final_reward": rewards[-1], "final_hard_reward": 0.0,
+        "area": sum(rewards) / len(rewards), "completions_per_step": 32, "scoring_completions": scoring,
+        "zero_spread_first": zero[0], "zero_spread_second": zero[1], "all_correct_first": 0.0,
+        "all_wrong_first": zero[0], "all_correct_second": 0.0, "all_wrong_second": zero[1],
+        "distinct_prompts": 10, "repicked_solved_share": 0.0, "tokens_generated": 1.0, "seconds": 1.0,
+    }  # fmt: skip
+
+
+class TwoBaselines:
+    arms = ("none", "uniform", "thompson")
+    baselines = ("uniform", "none")
+    metric = "accuracy"
+
+
+def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completions_are_totals():
+    report = pytest.importorskip("efficacy_report")
+    results = [
+        # uniform: the larger area, but slow to the target; none: fast to it, more zero-spread groups
+        efficacy_run("uniform", 0, [0.4, 0.45, 0.48, 0.5]),  # 0.5 at step 30: 960
+        efficacy_run("uniform", 1, [0.4, 0.46, 0.5, 0.55]),  # step 20: 640
+        efficacy_run("none", 0, [0.3, 0.5, 0.42, 0.44], zero=(0.7, 0.7)),  # step 10: 320
+        efficacy_run("none", 1, [0.3, 0.35, 0.5, 0.45], zero=(0.7, 0.7)),  # step 20: 640
+        efficacy_run("thompson", 0, [0.4, 0.5, 0.6, 0.6], scoring=100, zero=(0.3, 0.3)),  # 420
+        efficacy_run("thompson", 1, [0.4, 0.45, 0.45, 0.45], scoring=100, zero=(0.4, 0.4)),  # never: 960 + 100
+    ]
+    table, summary = report.summarise(results, TwoBaselines, 0.5)
+    assert summary["references"] == {"area": "uniform", "completions": "none", "zero_spread": "uniform"}
+    thompson = summary["arms"]["thompson"]
+    # total over total, the never-reached run at its budget (a lower bound): (420 + 1060) / (320 + 640)
+    assert thompson["completions_ratio_to_reference"]["ratio"] == pytest.approx(1480 / 960)
+    assert thompson["completions_ratio_to_reference"]["bound"] == ">="
+    assert thompson["completions_to_target"] == [420, None]
+    assert thompson["zero_spread_cut_vs_reference"] == pytest.approx([0.2, 0.1])  # against uniform's 0.5, not 0.7
+    row = next(line for line in table.splitlines() if line.startswith("| thompson |"))
+    assert ">= 740 (1/2 reached)" in row and ">= 1.54" in row
+    # the mean of per-seed ratios would say (420/320 + 1060/640) / 2 = 1.48: not what the goal asks
+    goal = {"completions_ratio": 0.7, "zero_spread_cut": 0.10, "seeds": 2}
+    verdict = report.goal_report(summary, ("thompson",), goal)
+    assert "completions >=1.54x (<= 0.7x): no" in verdict and "zero-spread cut +0.15: yes" in verdict
+    assert verdict.endswith("Goal not met.")
+
+
+def test_the_goal_is_met_only_when_every_criterion_is_over_enough_seeds():
+    report = pytest.importorskip("efficacy_report")
+    results = []
+    for seed in range(3):
+        results.append(efficacy_run("uniform", seed, [0.3, 0.4, 0.45, 0.5 + 0.01 * seed]))
+        results.append(efficacy_run("none", seed, [0.3, 0.4, 0.44, 0.5], zero=(0.6, 0.6)))
+        results.append(efficacy_run("thompson", seed, [0.3, 0.5 + 0.02 * seed, 0.6, 0.6], zero=(0.3, 0.3)))
+    _, summary = report.summarise(results, TwoBaselines, 0.5)
+    met = {"completions_ratio": 0.7, "zero_spread_cut": 0.10, "seeds": 3}
+    assert report.goal_report(summary, ("thompson",), met).endswith("Goal met.")  # 320 vs 960 per seed: 0.33x
+    assert report.goal_report(summary, ("thompson",), {**met, "seeds": 5}).endswith("Goal not met.")
+
+
+def test_the_level_table_lines_curves_up_by_step():
+    report = pytest.importorskip("efficacy_report")
+    short = efficacy_run("uniform", 0, [0.2, 0.4])
+    long = efficacy_run("uniform", 1, [0.4, 0.6, 0.8])
+    for run in (short, long):
+        for point in run["curve"]:
+            point["level0_accuracy"] = point["reward"]
+    table = report.level_table([short, long], ("uniform",))
+    assert "| uniform | 10 | 0.500 | 0.500 |" in table and "| uniform | 20 | 0.800 | 0.800 |" in table

@@ -1,0 +1,282 @@
+"""The efficacy benchmark's report: finished runs (``curriculum_efficacy.py``'s runs file) into the table, the pilot's
+sizing, the per-level table, the goal check and the plot.
+
+Every comparison is per criterion against the baseline that is better at it (the one an arm must beat there):
+area and final score against the baseline with the larger mean area, completions to the target against the one
+that needed fewer in total, zero-spread groups against the one with fewer; each over the seeds the baselines share.
+Differences are paired by seed (every arm of a seed shares its pool, held-out set, warm start and column) with 95%
+t-intervals. Completions to the target are what the user paid (training plus the column's scoring, for the arms
+that read it); a run that never reached the target counts its whole budget, a lower bound of what it would have
+taken, and the cells say so (``>=``; a ratio whose reference never reached it is an upper bound, ``<=``).
+"""
+
+from __future__ import annotations
+
+import statistics
+from pathlib import Path
+
+import numpy as np
+from efficacy_stats import detectable_effect, interval_cell, seeds_for_effect, t_interval
+
+from trl_curriculum.plots import plt
+
+
+def completions_to(run: dict, target: float) -> float | None:
+    """Completions the run's user paid to reach ``target`` on the held-out curve (training plus the column's
+    scoring); None when it never did."""
+    step = next((c["step"] for c in run["curve"] if c["reward"] >= target), None)
+    return None if step is None else step * run["completions_per_step"] + run["scoring_completions"]
+
+
+def completions_bound(run: dict, target: float) -> tuple[float, bool]:
+    """``(completions, reached)``: to ``target``, or the run's whole budget when it never reached it (a lower bound
+    of what it would have taken)."""
+    reached = completions_to(run, target)
+    if reached is not None:
+        return reached, True
+    return run["curve"][-1]["step"] * run["completions_per_step"] + run["scoring_completions"], False
+
+
+def zero_spread(run: dict) -> float:
+    """The share of the run's groups whose completions all scored alike (mean of its two halves)."""
+    return (run["zero_spread_first"] + run["zero_spread_second"]) / 2
+
+
+def mean_sd(values) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "n/a"
+    if len(values) == 1:
+        return f"{values[0]:.3f} (1 seed)"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
+
+
+def references(by_arm: dict[str, list[dict]], baselines: tuple[str, ...], target: float | None) -> dict[str, str]:
+    """Per criterion (``area``, ``completions``, ``zero_spread``), the baseline an arm must beat there: the larger
+    mean area, the fewer total completions to ``target``, the fewer zero-spread groups; means over the seeds every
+    present baseline ran (each baseline's own seeds when they share none)."""
+    present = [b for b in baselines if by_arm.get(b)]
+    if not present:
+        return {}
+    shared = set.intersection(*({r["seed"] for r in by_arm[b]} for b in present))
+
+    def runs(baseline):
+        return [r for r in by_arm[baseline] if r["seed"] in shared] or by_arm[baseline]
+
+    chosen = {"area": max(present, key=lambda b: statistics.mean(r["area"] for r in runs(b)))}
+    if target is not None:
+        chosen["completions"] = min(present, key=lambda b: sum(completions_bound(r, target)[0] for r in runs(b)))
+    if all("zero_spread_first" in r for b in present for r in by_arm[b]):
+        chosen["zero_spread"] = min(present, key=lambda b: statistics.mean(zero_spread(r) for r in runs(b)))
+    return chosen
+
+
+def completions_ratio(runs: list[dict], reference: list[dict], target: float) -> dict | None:
+    """The arm's total completions to ``target`` over the reference's, on the seeds both ran: ``ratio``, the
+    ``seeds``, and ``bound`` (``">="`` when an arm's run never reached it, ``"<="`` when a reference run never did,
+    ``"?"`` when both, ``""`` when every run did)."""
+    theirs = {r["seed"]: completions_bound(r, target) for r in reference}
+    mine = {r["seed"]: completions_bound(r, target) for r in runs if r["seed"] in theirs}
+    if not mine:
+        return None
+    arm_total = sum(v for v, _ in mine.values())
+    reference_total = sum(theirs[s][0] for s in mine)
+    arm_censored = not all(ok for _, ok in mine.values())
+    reference_censored = not all(theirs[s][1] for s in mine)
+    bound = {(False, False): "", (True, False): ">=", (False, True): "<=", (True, True): "?"}
+    return {
+        "ratio": arm_total / reference_total,
+        "seeds": sorted(mine),
+        "bound": bound[(arm_censored, reference_censored)],
+    }
+
+
+def summarise(results: list[dict], setting, target: float | None) -> tuple[str, dict]:
+    arms = [arm for arm in setting.arms if any(r["arm"] == arm for r in results)]
+    by_arm = {arm: [r for r in results if r["arm"] == arm] for arm in arms}
+    chosen = references(by_arm, setting.baselines, target)
+    reference = {key: {r["seed"]: r for r in by_arm[arm]} for key, arm in chosen.items()}
+    area_ref, area_base = chosen.get("area"), reference.get("area", {})
+    rows, summary = [], {"references": chosen, "target": target, "arms": {}}
+    for arm, runs in by_arm.items():
+        paired = [r for r in runs if r["seed"] in area_base]
+        s = summary["arms"][arm] = {
+            "seeds": [r["seed"] for r in runs],
+            "final_reward": [r["final_reward"] for r in runs],
+            "final_hard_reward": [r["final_hard_reward"] for r in runs],
+            "area": [r["area"] for r in runs],
+            "paired_seeds": [r["seed"] for r in paired],
+            "area_minus_reference": [r["area"] - area_base[r["seed"]]["area"] for r in paired],
+            "final_minus_reference": [r["final_reward"] - area_base[r["seed"]]["final_reward"] for r in paired],
+            "scoring_completions": runs[0]["scoring_completions"],
+            "seconds": [r["seconds"] for r in runs],
+        }
+        for key in ("zero_spread", "all_correct", "all_wrong"):
+            for half in ("first", "second"):
+                s[f"{key}_{half}"] = [r.get(f"{key}_{half}") for r in runs]
+        for key in ("distinct_prompts", "repicked_solved_share", "tokens_generated"):
+            s[key] = [r.get(key) for r in runs]
+        reach_cell = ratio_cell = "-"
+        if target is not None:
+            bounds = [completions_bound(r, target) for r in runs]
+            s["completions_to_target"] = [v if ok else None for v, ok in bounds]
+            hits = sum(ok for _, ok in bounds)
+            mean = statistics.mean(v for v, _ in bounds)
+            reach_cell = f"{'>= ' if hits < len(bounds) else ''}{mean:,.0f} ({hits}/{len(bounds)} reached)"
+            ratio = completions_ratio(runs, by_arm[chosen["completions"]], target)
+            s["completions_ratio_to_reference"] = ratio
+            if arm == chosen["completions"]:
+                ratio_cell = "1"
+            elif ratio is not None:
+                ratio_cell = f"{ratio['bound']}{' ' if ratio['bound'] else ''}{ratio['ratio']:.2f}"
+        zero_cell = "-"
+        if "zero_spread" in chosen:
+            base = reference["zero_spread"]
+            s["zero_spread_cut_vs_reference"] = [
+                zero_spread(base[r["seed"]]) - zero_spread(r)
+                for r in runs
+                if r["seed"] in base and "zero_spread_first" in r
+            ]
+            if arm != chosen["zero_spread"]:
+                zero_cell = interval_cell(s["zero_spread_cut_vs_reference"])
+        half_cell = " -> ".join(
+            f"{statistics.mean(s[f'all_correct_{h}']):.2f} / {statistics.mean(s[f'all_wrong_{h}']):.2f}"
+            for h in ("first", "second")
+        )
+        is_reference = arm == area_ref
+        seeds_cell = str(len(runs))
+        if len(paired) < len(runs) and not is_reference:
+            seeds_cell += f" ({len(paired)} paired)"
+        cells = [
+            seeds_cell,
+            mean_sd(s["final_reward"]),
+            mean_sd(s["final_hard_reward"]),
+            mean_sd(s["area"]),
+            "-" if is_reference else interval_cell(s["area_minus_reference"]),
+            "-" if is_reference else interval_cell(s["final_minus_reference"]),
+            reach_cell,
+            ratio_cell,
+            half_cell,
+            zero_cell,
+            f"{statistics.mean(s['distinct_prompts']):.0f}",
+            f"{statistics.mean(s['repicked_solved_share']):.2f}",
+            f"{statistics.mean(s['tokens_generated']):,.0f}",
+            f"{s['scoring_completions']:,}" if s["scoring_completions"] else "-",
+        ]
+        rows.append(f"| {arm} | " + " | ".join(cells) + " |")
+    completions_ref, zero_ref = chosen.get("completions", "-"), chosen.get("zero_spread", "-")
+    target_name = (
+        f"completions to {target} (incl. scoring; mean over seeds, a run that never reached it at its budget)"
+        if target is not None
+        else "completions to target"
+    )
+    header = (
+        f"| arm | seeds | final {setting.metric} | hardest level | curve mean (area) | area - {area_ref} (paired, "
+        f"95% CI) | final - {area_ref} (paired, 95% CI) | {target_name} | total completions x {completions_ref}'s "
+        "(same seeds) | all-correct / all-wrong groups, 1st half -> 2nd half | zero-spread cut vs "
+        f"{zero_ref} (paired, 95% CI) | distinct prompts | re-picks of a solved prompt | tokens generated | "
+        "scoring completions |\n|" + "---|" * 15
+    )
+    return header + "\n" + "\n".join(rows), summary
+
+
+def goal_report(summary: dict, arms: tuple[str, ...], goal: dict) -> str:
+    """Whether each of ``arms`` meets ``goal`` (``completions_ratio``: at most that many times the reference's
+    total completions to the target, every run of the arm reaching it; the paired area gain's 95% interval above
+    zero; ``zero_spread_cut``: at least that many fewer zero-spread groups, as a mean) over at least
+    ``goal["seeds"]`` paired seeds: one line per arm, every criterion with its figure."""
+    lines = []
+    for arm in arms:
+        s = summary["arms"].get(arm)
+        if s is None:
+            continue
+        ratio = s.get("completions_ratio_to_reference")
+        area = t_interval(s["area_minus_reference"])
+        cuts = s.get("zero_spread_cut_vs_reference") or []
+        checks = [
+            (
+                ratio is not None and ratio["bound"] in ("", "<=") and ratio["ratio"] <= goal["completions_ratio"],
+                "completions "
+                + (f"{ratio['bound']}{ratio['ratio']:.2f}x" if ratio else "n/a")
+                + f" (<= {goal['completions_ratio']}x)",
+            ),
+            (
+                area is not None and area[1] > 0,
+                "area gain " + (f"{area[0]:+.3f} [{area[1]:+.3f}, {area[2]:+.3f}]" if area else "n/a") + " (above 0)",
+            ),
+            (
+                bool(cuts) and statistics.mean(cuts) >= goal["zero_spread_cut"],
+                f"zero-spread cut {statistics.mean(cuts):+.2f}" if cuts else "zero-spread cut n/a",
+            ),
+        ]
+        seeds = len(s["paired_seeds"])
+        met = all(ok for ok, _ in checks) and seeds >= goal["seeds"]
+        figures = "; ".join(f"{text}: {'yes' if ok else 'no'}" for ok, text in checks)
+        lines.append(
+            f"- {arm} ({seeds} paired seeds, {goal['seeds']} wanted): {figures}. Goal {'met' if met else 'not met'}."
+        )
+    return "\n".join(lines)
+
+
+def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float) -> str:
+    """The baselines' paired spread and the seed count it calls for (the campaign's sizing)."""
+    a, b = baselines
+    first = {r["seed"]: r for r in results if r["arm"] == a}
+    second = {r["seed"]: r for r in results if r["arm"] == b}
+    seeds = sorted(set(first) & set(second))
+    if len(seeds) < 2:
+        return ""
+    diff = [first[s]["area"] - second[s]["area"] for s in seeds]
+    sd = statistics.stdev(diff)
+    need = seeds_for_effect(sd, effect)
+    finals = {arm: [r["final_reward"] for r in results if r["arm"] == arm] for arm in (a, b)}
+    return (
+        f"Pilot: area {a} - {b} over {len(seeds)} seeds: {interval_cell(diff)}, paired sd {sd:.4f}; "
+        f"{len(seeds)} seeds detect {detectable_effect(sd, len(seeds)):.3f} at 80% power; a minimal detectable "
+        f"area effect of {effect} needs {need} seeds. Final {a} {mean_sd(finals[a])}, {b} {mean_sd(finals[b])}."
+    )
+
+
+def level_table(results: list[dict], arms: tuple[str, ...]) -> str:
+    """Held-out score by level at each evaluation step, mean over the seeds scored at that step (settings whose
+    scores have levels)."""
+    keys = sorted(k for k in results[0]["curve"][0] if k.startswith("level"))
+    if not keys:
+        return ""
+    lines = ["| arm | step | " + " | ".join(keys) + " | all |", "|---|---|" + "---|" * (len(keys) + 1)]
+    for arm in arms:
+        by_step: dict[int, list[dict]] = {}
+        for run in (r for r in results if r["arm"] == arm):
+            for point in run["curve"]:
+                by_step.setdefault(point["step"], []).append(point)
+        for step, points in sorted(by_step.items()):
+            values = [np.mean([p[k] for p in points]) for k in keys + ["reward"]]
+            lines.append(f"| {arm} | {step} | " + " | ".join(f"{v:.3f}" for v in values) + " |")
+    return "\n".join(lines)
+
+
+def plot(results: list[dict], arms: tuple[str, ...], metric: str, out_png: Path) -> None:
+    """Mean held-out score (± sd over seeds) against completions generated, one line per arm."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for arm in arms:
+        runs = [r for r in results if r["arm"] == arm]
+        if not runs:
+            continue
+        # what the user paid: training completions plus the column's scoring, for the arms that read it
+        completions = [
+            c["step"] * runs[0]["completions_per_step"] + runs[0]["scoring_completions"] for c in runs[0]["curve"]
+        ]
+        values = np.array([[c["reward"] for c in r["curve"]] for r in runs])
+        mean, sd = values.mean(0), values.std(0)
+        ax.plot(completions, mean, label=arm, lw=1.8)
+        ax.fill_between(completions, mean - sd, mean + sd, alpha=0.12)
+    ax.set(
+        xlabel="completions generated (training + the column's scoring)",
+        ylabel=metric,
+        title=f"{metric} vs completions (mean ± sd over seeds)",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=120)
+    plt.close(fig)
