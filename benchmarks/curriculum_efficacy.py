@@ -583,19 +583,27 @@ def job_of(args, setting) -> dict:
     return {**{k: getattr(args, k) for k in keys}, **setting.job()}
 
 
-def finished_runs(path: Path, job: dict, arm_config) -> list[dict]:
+def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) -> list[dict]:
     """Runs a previous invocation of the same job finished, each (arm, seed) once; another job's file is refused,
     naming the change, and so is a run of an arm whose settings (``arm_config(arm)``) are no longer those it ran
-    with. A torn last line (a kill mid-append) is cut off, so the next run appends on a line of its own."""
+    with. A torn last line (a kill mid-append) is cut off, so the next run appends on a line of its own.
+    ``read_only`` (a report beside a running campaign): the file is not touched, a last line without its newline
+    (being written) is left out and a missing file holds no runs."""
     if not path.exists() or path.stat().st_size == 0:
-        write_atomic(path, json.dumps({"job": job}) + "\n")
+        if not read_only:
+            write_atomic(path, json.dumps({"job": job}) + "\n")
         return []
-    torn = cut_torn_tail(path)
-    if torn:
-        print(f"{path}: cut a torn last line ({torn} bytes, a run killed while it was written); it is run again.")
-    lines = path.read_text().splitlines()
+    if read_only:
+        text = path.read_text()
+        lines = text[: text.rfind("\n") + 1].splitlines()
+    else:
+        torn = cut_torn_tail(path)
+        if torn:
+            print(f"{path}: cut a torn last line ({torn} bytes, a run killed while it was written); it is run again.")
+        lines = path.read_text().splitlines()
     if not lines:
-        write_atomic(path, json.dumps({"job": job}) + "\n")
+        if not read_only:
+            write_atomic(path, json.dumps({"job": job}) + "\n")
         return []
     try:
         header = json.loads(lines[0])
@@ -715,7 +723,7 @@ def main():
     def arm_config(arm):
         return resolved_arm(setting.arm_overrides(arm))
 
-    results = [] if args.quick else finished_runs(runs_path, job, arm_config)
+    results = [] if args.quick else finished_runs(runs_path, job, arm_config, read_only=args.report)
     done = {(r["arm"], r["seed"]) for r in results}
     if args.report and not results:
         raise SystemExit(f"--report: {runs_path} holds no finished run of this job yet.")
@@ -731,7 +739,8 @@ def main():
         identity = {"job": job, "arm": arm, "arm_config": arm_config(arm), "seed": seed, "device": args.device}
         return RunProgress(runs_folder / f"{arm}-{seed}", json.loads(json.dumps(identity)))
 
-    for arm, seed in done:  # a finished run's checkpoints (a kill after its line was written) are not needed
+    # a finished run's checkpoints (a kill after its line was written) are not needed; a report touches nothing
+    for arm, seed in () if args.report else done:
         shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as workdir:

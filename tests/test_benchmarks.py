@@ -58,6 +58,11 @@ def test_a_torn_last_run_is_cut_off_and_no_run_counts_twice(tmp_path):
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 0}))
     with open(path, "a") as f:
         f.write('{"arm": "uniform", "arm_config": {"curr')  # killed while the next run was written
+    being_written = path.read_bytes()  # a report beside a running campaign: reads the finished lines, cuts nothing
+    assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get, read_only=True)] == [0]
+    assert path.read_bytes() == being_written
+    assert efficacy.finished_runs(tmp_path / "none-yet.jsonl", job, arms.get, read_only=True) == []
+    assert not (tmp_path / "none-yet.jsonl").exists()
     assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get)] == [0]
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 1}))
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 1}))  # twice
