@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from efficacy_stats import detectable_effect, interval_cell, seeds_for_effect, t_interval
 
-from trl_curriculum.plots import plt
+from trl_curriculum.plots import plt, save_figure
 
 
 def completions_to(run: dict, target: float) -> float | None:
@@ -278,5 +278,4 @@ def plot(results: list[dict], arms: tuple[str, ...], metric: str, out_png: Path)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out_png, dpi=120)
-    plt.close(fig)
+    save_figure(fig, out_png)

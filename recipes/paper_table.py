@@ -36,6 +36,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from trl_curriculum.cli_args import CommandParser, positive_int  # noqa: E402
+from trl_curriculum.files import write_atomic  # noqa: E402
 
 HERE = Path(__file__).parent
 SPLITS = ("val_seen", "val_unseen", "test_unseen")
@@ -334,8 +335,8 @@ def write_table(args) -> Path:
     lines += ["", "Published only (other work, not run here):", "", header, rule]
     lines += [f"| {name} | " + " | ".join(_cells(values, None)) + " |" for name, values in EXTERNAL.items()]
     table = out / f"table-{protocol}.md"
-    table.write_text("\n".join(lines) + "\n")
-    from trl_curriculum.plots import plt
+    write_atomic(table, "\n".join(lines) + "\n")
+    from trl_curriculum.plots import plt, save_figure
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, points in curves.items():
@@ -344,8 +345,7 @@ def write_table(args) -> Path:
     ax.set(xlabel="training step", ylabel="SR on Test-Unseen (%)", title=f"SR vs training step ({protocol})")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / f"sr_vs_step-{protocol}.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out / f"sr_vs_step-{protocol}.png")
     return table
 
 

@@ -6,6 +6,7 @@ Rendered with matplotlib's Agg backend to PNG files; nothing here needs a displa
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .files import write_atomic  # noqa: E402
 from .scales import scale_difficulties  # noqa: E402
 from .schedules import gaussian_probabilities, mu_at_step  # noqa: E402
 
@@ -30,7 +32,7 @@ def plot_difficulty_distribution(
     axes[1].hist(scale_difficulties(raw, "rank"), bins=bins, color="#ef8636")
     axes[1].set(xlabel="difficulty (rank-normalised)", title="on the sampler's axis")
     fig.tight_layout()
-    return _save(fig, out_png)
+    return save_figure(fig, out_png)
 
 
 def sampling_drift(scaled_difficulty: np.ndarray, mus: Sequence[float], sigma: float, bins: int = 40) -> np.ndarray:
@@ -70,7 +72,7 @@ def plot_sampling_drift(
     ax.legend(loc="upper left", fontsize=8)
     fig.colorbar(image, ax=ax, label="probability mass")
     fig.tight_layout()
-    return _save(fig, out_png)
+    return save_figure(fig, out_png)
 
 
 def scheduled_mus(total_steps: int, mu0: float, schedule: str = "linear", power: float = 0.5) -> list[float]:
@@ -96,15 +98,18 @@ def plot_curves(
         ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, out_png)
+    return save_figure(fig, out_png)
 
 
-def _save(fig, out_png) -> Path:
+def save_figure(fig, out_png) -> Path:
+    """Write ``fig`` to ``out_png`` whole (rendered in memory, then written beside and renamed: a kill cannot
+    leave half a picture) and close it."""
     path = Path(out_png)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120)
     plt.close(fig)
-    return path
+    return write_atomic(path, buffer.getvalue())
 
 
 def plot_scale_comparison(raw_difficulty, sigma: float, out_png, mus: Sequence[float] = (0.0, 0.5, 1.0)) -> Path:
@@ -125,4 +130,4 @@ def plot_scale_comparison(raw_difficulty, sigma: float, out_png, mus: Sequence[f
     axes[0].set_ylabel("sampling weight (1 = uniform)")
     fig.suptitle(f"raw scores in [{raw.min():.4f}, {raw.max():.4f}]", fontsize=9)
     fig.tight_layout()
-    return _save(fig, out_png)
+    return save_figure(fig, out_png)
