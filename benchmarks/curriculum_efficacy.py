@@ -47,6 +47,7 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -101,10 +102,12 @@ def resolved_arm(overrides: dict) -> dict:
 class HeldOut(TrainerCallback):
     """Scores the held-out set at the start and every ``every`` optimizer steps (a progress line each time); with
     a ``progress`` record (``RunProgress``), each scoring is saved before the step's checkpoint, and a resumed run
-    starts from the saved curve instead of scoring step 0 again."""
+    starts from the saved curve instead of scoring step 0 again. ``on_start`` is handed step 0's scores (a check
+    that may stop the run before it trains)."""
 
-    def __init__(self, score, every: int, label: str = "", progress: RunProgress | None = None):
+    def __init__(self, score, every: int, label: str = "", progress: RunProgress | None = None, on_start=None):
         self.score, self.every, self.label, self.progress = score, every, label, progress
+        self.on_start = on_start
         self.curve: list[dict] = [] if progress is None else list(progress.curve)
         self.started = time.perf_counter()
 
@@ -116,6 +119,8 @@ class HeldOut(TrainerCallback):
         self.started = time.perf_counter()
         if not self.curve:
             self.curve.append({"step": 0, **self.score(model)})
+            if self.on_start is not None:
+                self.on_start(self.curve[0])
 
     def on_step_end(self, args, state, control, model=None, **kwargs):
         if state.global_step % self.every == 0:
@@ -401,7 +406,10 @@ class WarmSumsSetting:
             )
         folder = Path(args.out) / "smollm2_warm_scores" / f"seed{seed}"
         scored = task.pass_rate_column(
-            warm, pool, folder, self.score_samples, task.COMPLETION_TOKENS, seed=seed, device=args.device
+            *(warm, pool, folder, self.score_samples, task.COMPLETION_TOKENS),
+            seed=seed,
+            device=args.device,
+            recheck_dir=warm.parent / "recheck",
         )
         d, levels = np.asarray(scored["difficulty"]), np.asarray(scored["level"])
         by_level = ", ".join(f"{lv}: {1 - d[levels == lv].mean():.2f}" for lv in task.LEVELS)
@@ -503,9 +511,19 @@ SETTINGS = {
 }
 
 
-def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: RunProgress | None = None) -> dict:
+def run_arm(
+    arm: str,
+    seed: int,
+    setting,
+    trial: dict,
+    args,
+    workdir,
+    progress: RunProgress | None = None,
+    paired: Sequence[dict] = (),
+) -> dict:
     """One training run of ``arm`` on ``seed``'s trial. With ``progress``, the run checkpoints at every held-out
-    scoring into ``progress.folder`` and resumes from its latest complete checkpoint there."""
+    scoring into ``progress.folder`` and resumes from its latest complete checkpoint there. ``paired``: the
+    seed's finished runs, whose starting model this run's must be (``check_same_start``, at step 0)."""
     overrides = setting.arm_overrides(arm)
     saving = {} if progress is None else dict(save_strategy="steps", save_steps=args.eval_every, save_total_limit=1)
     config = CurriculumGRPOConfig(
@@ -526,7 +544,13 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: 
         **setting.training_config(),
         **overrides,
     )
-    held = HeldOut(trial["score"], args.eval_every, label=f"seed {seed} {arm}", progress=progress)
+    held = HeldOut(
+        trial["score"],
+        args.eval_every,
+        label=f"seed {seed} {arm}",
+        progress=progress,
+        on_start=lambda scores: check_same_start(seed, scores, paired),
+    )
     recorder = GroupRecorder(trial["reward"], args.generations, None if progress is None else progress.groups)
     if progress is not None:
         progress.recorder = recorder
@@ -576,6 +600,23 @@ def run_arm(arm: str, seed: int, setting, trial: dict, args, workdir, progress: 
         "train_reward": float(np.mean([h["reward"] for h in history if "reward" in h])),
         "seconds": held.elapsed(),
     }
+
+
+def check_same_start(seed: int, now: dict, runs: list[dict]) -> None:
+    """A seed's arms are paired only while they start from one model. Models are rebuilt from their recipe in
+    each session (a warm start, a converted checkpoint), and another machine's float rounding changes their bits,
+    so a run's held-out scores at step 0 (``now``, scored in the trainer as every curve point is) must equal
+    those of each finished run of ``seed``: the same greedy answers; otherwise the campaign stops, naming it."""
+    for run in runs:
+        then = run["curve"][0]
+        if then != now:
+            changed = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
+            raise SystemExit(
+                f"seed {seed}: the finished {run['arm']!r} run started from a model scoring "
+                f"{ {k: then.get(k) for k in changed} } on the held-out set at step 0, the model prepared now "
+                f"{ {k: now.get(k) for k in changed} }: not the same starting model, so its arms would not be "
+                f"paired. Delete seed {seed}'s lines (and its column, if it has one) to run them again."
+            )
 
 
 def job_of(args, setting) -> dict:
@@ -751,7 +792,8 @@ def main():
             trial = setting.prepare(seed, Path(workdir))
             for arm in todo:
                 progress = progress_of(arm, seed) if checkpointing else None
-                result = run_arm(arm, seed, setting, trial, args, workdir, progress)
+                paired = [r for r in results if r["seed"] == seed]
+                result = run_arm(arm, seed, setting, trial, args, workdir, progress, paired)
                 results.append(result)
                 if not args.quick:
                     append_line(runs_path, json.dumps(result))

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from datasets import Dataset
+from datasets import Dataset, load_dataset
 
 from trl_curriculum.arithmetic import last_integer, last_integer_reward
 from trl_curriculum.completions import completion_text
@@ -139,36 +139,101 @@ def format_warm_start(
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     model.to("cpu")
     # the folder is reused by what it was built from (warm_start.json); its final loss is a fact about it
-    files = {"warm_start.json": json.dumps(record), "warm_start_loss.json": json.dumps({"loss": float(loss)})}
+    files = {"warm_start.json": json.dumps(record), "warm_start_loss.json": json.dumps({"loss": loss.item()})}
     return save_folder(out_dir, model, tokenizer, files=files)
 
 
 def pass_rate_column(
-    model_path, pool: Dataset, workdir, samples: int, max_new_tokens: int, seed: int = 0, device: str = "cpu"
+    model_path,
+    pool: Dataset,
+    workdir,
+    samples: int,
+    max_new_tokens: int,
+    seed: int = 0,
+    device: str = "cpu",
+    recheck_dir=None,
 ):
     """The pool's difficulty as a user gets it: ``trl-curriculum score --method pass-rate`` with the same model
     and reward, run as the command (its progress file makes a rerun resume). Returns the scored pool, loaded the
-    way TRL's scripts load ``--dataset_name`` (its difficulty column tagged as a pass rate)."""
+    way TRL's scripts load ``--dataset_name`` (its difficulty column tagged as a pass rate).
+
+    A column already in ``workdir`` that a model with other bits scored (the same warm start rebuilt on another
+    machine, whose float rounding differs: the scorer refuses its progress file by the weights' fingerprint) is
+    kept only if scoring it again here, into ``recheck_dir``, gives every row the same pass rate; otherwise the
+    run stops, naming the rows that differ."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     source = workdir / "pool.jsonl"
     with open(source, "w", encoding="utf-8") as f:
         for row in pool:
             f.write(json.dumps(row) + "\n")
+    committed = workdir / "scored"
+    scored_with = _scoring_model_weights(committed)
+    if scored_with is not None and recheck_dir is not None:
+        now = _model_weights(model_path)
+        if now != scored_with:
+            again = Path(recheck_dir) / "scored"
+            print(
+                f"{committed} was scored by a model with other bits (weights {scored_with}; {model_path} is {now}): "
+                f"scoring it again with this one into {again} to check that it describes this model",
+                flush=True,
+            )
+            _score(model_path, source, again, samples, max_new_tokens, seed, device)
+            before = load_dataset(str(committed / "data"), split="train")["difficulty"]
+            after = load_dataset(str(again / "data"), split="train")["difficulty"]
+            differ = [i for i, (a, b) in enumerate(zip(before, after)) if a != b]
+            if differ or len(before) != len(after):
+                shown = ", ".join(f"row {i}: {before[i]} there, {after[i]} here" for i in differ[:5])
+                raise SystemExit(
+                    f"{committed}: the model at {model_path} scores {len(differ)} of {len(after)} rows differently "
+                    f"from the one that scored this column ({shown}): it is not the model the committed runs "
+                    "started from. Delete the column and this seed's runs to run them again with it."
+                )
+            print(f"  every one of the {len(after)} rows scores the same: the committed column is kept", flush=True)
+            return _loaded_column(committed, pool)
+    _score(model_path, source, committed, samples, max_new_tokens, seed, device)
+    return _loaded_column(committed, pool)
+
+
+def _score(model_path, source: Path, out: Path, samples: int, max_new_tokens: int, seed: int, device: str) -> None:
     command = [
         *(sys.executable, "-m", "trl_curriculum.cli", "score", "--method", "pass-rate"),
-        *("--model", str(model_path), "--dataset", str(source), "--out", str(workdir / "scored")),
+        *("--model", str(model_path), "--dataset", str(source), "--out", str(out)),
         *("--reward_funcs", "trl_curriculum.arithmetic.last_integer_reward"),
         *("--num_samples", str(samples), "--max_new_tokens", str(max_new_tokens), "--batch_size", "8"),
         *("--seed", str(seed), "--device", device),
     ]
     subprocess.run(command, check=True, env={**os.environ, "HF_HUB_OFFLINE": "1"})
-    from datasets import load_dataset
 
-    scored = load_dataset(str(workdir / "scored" / "data"), split="train")  # what TRL's --dataset_name reads
-    if scored["answer"] != pool["answer"]:
-        raise RuntimeError("The scored dataset's rows are not the pool's, in order.")
-    return scored
+
+def _model_weights(model_path) -> str:
+    """The fingerprint the scorer records for the model at ``model_path`` (its weights by content)."""
+    from transformers import AutoModelForCausalLM
+
+    from trl_curriculum.fingerprint import model_fingerprint
+
+    return model_fingerprint(AutoModelForCausalLM.from_pretrained(model_path))
+
+
+def _scoring_model_weights(scored: Path) -> str | None:
+    """The weights' fingerprint a finished scoring in ``scored`` recorded (None: no finished scoring there)."""
+    progress = scored / "pass_rate_progress.jsonl"
+    if not (scored / "data").is_dir() or not progress.is_file():
+        return None
+    with open(progress, encoding="utf-8") as f:
+        try:
+            header = json.loads(f.readline())
+        except json.JSONDecodeError:
+            return None  # the scorer names a malformed progress file itself
+    job = header.get("job") if isinstance(header, dict) else None
+    return job.get("model_weights") if isinstance(job, dict) else None
+
+
+def _loaded_column(scored: Path, pool: Dataset) -> Dataset:
+    column = load_dataset(str(scored / "data"), split="train")  # what TRL's --dataset_name reads
+    if column["answer"] != pool["answer"]:
+        raise RuntimeError(f"The scored dataset's rows ({scored}) are not the pool's, in order.")
+    return column
 
 
 @torch.no_grad()

@@ -4,6 +4,7 @@ is resumed only for the same job and the same arms."""
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -214,3 +215,56 @@ def test_the_level_table_lines_curves_up_by_step():
             point["level0_accuracy"] = point["reward"]
     table = report.level_table([short, long], ("uniform",))
     assert "| uniform | 10 | 0.500 | 0.500 |" in table and "| uniform | 20 | 0.800 | 0.800 |" in table
+
+
+def _fake_scoring(folder: Path, difficulty: list[float], weights: str) -> None:
+    """What ``trl-curriculum score`` leaves in ``folder``: the scored rows and a progress file headed by its job."""
+    from datasets import Dataset
+
+    (folder / "data").mkdir(parents=True)
+    rows = {"answer": [str(i) for i in range(len(difficulty))], "difficulty": difficulty}
+    Dataset.from_dict(rows).to_parquet(str(folder / "data" / "train.parquet"))
+    (folder / "pass_rate_progress.jsonl").write_text(json.dumps({"job": {"model_weights": weights}}) + "\n")
+
+
+def test_a_column_scored_by_other_bits_is_kept_only_if_it_scores_the_same_again(tmp_path, monkeypatch, capsys):
+    sums = pytest.importorskip("sums_task")
+    from datasets import Dataset
+
+    pool = Dataset.from_dict({"prompt": ["a", "b", "c"], "answer": ["0", "1", "2"]})
+    committed, recheck = tmp_path / "seed1", tmp_path / "cache" / "recheck"
+    _fake_scoring(committed / "scored", [0.0, 0.5, 1.0], weights="old bits")
+    rescored = {"difficulty": [0.0, 0.5, 1.0]}
+    calls = []
+
+    def score(model_path, source, out, *settings):
+        calls.append(Path(out))
+        if not (Path(out) / "data").exists():
+            _fake_scoring(Path(out), rescored["difficulty"], weights="new bits")
+
+    monkeypatch.setattr(sums, "_score", score)
+    monkeypatch.setattr(sums, "_model_weights", lambda path: "new bits")
+    column = sums.pass_rate_column("warm", pool, committed, 4, 24, recheck_dir=recheck)
+    assert calls == [recheck / "scored"]  # the committed folder is not handed to the scorer, which would refuse it
+    assert column["difficulty"] == [0.0, 0.5, 1.0]
+    assert "every one of the 3 rows scores the same" in capsys.readouterr().out
+
+    shutil.rmtree(recheck)
+    rescored["difficulty"] = [0.0, 0.25, 1.0]
+    with pytest.raises(SystemExit, match="scores 1 of 3 rows differently .*row 1: 0.5 there, 0.25 here"):
+        sums.pass_rate_column("warm", pool, committed, 4, 24, recheck_dir=recheck)
+
+    calls.clear()
+    monkeypatch.setattr(sums, "_model_weights", lambda path: "old bits")  # the same bits: the scorer resumes it
+    sums.pass_rate_column("warm", pool, committed, 4, 24, recheck_dir=recheck)
+    assert calls == [committed / "scored"]
+
+
+def test_a_seed_resumes_only_from_a_model_that_starts_where_its_finished_runs_started():
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    start = {"step": 0, "reward": 0.25, "level0_accuracy": 0.5}
+    runs = [{"arm": "none", "curve": [dict(start), {"step": 10, "reward": 0.4}]}]
+    efficacy.check_same_start(1, dict(start), runs)
+    efficacy.check_same_start(1, {"step": 0, "reward": 0.9}, [])  # nothing finished: nothing to be paired with
+    with pytest.raises(SystemExit, match="seed 1: the finished 'none' run .*'level0_accuracy': 0.5.*0.4"):
+        efficacy.check_same_start(1, {**start, "level0_accuracy": 0.4}, runs)
