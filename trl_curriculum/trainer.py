@@ -46,6 +46,7 @@ from .layout import ChunkLayout
 from .level_up import LevelUpRule, LevelUpSampler, level_of_rows, task_ids
 from .model_aware import LearnabilitySampler, ThompsonSampler
 from .online import RewardTracker, normalise_rewards
+from .precision import warn_slow_cpu_bf16
 from .released_order import CURRICULUM_ORDERS, RELEASED_ORDER_CURRICULA, ReleasedOrder
 from .samplers import SAMPLERS, ChunkDraw, CurriculumSampler
 from .scales import (
@@ -672,6 +673,7 @@ class CurriculumTrainerMixin:
         if getattr(config, "curriculum_order", "step") == "released":
             args, kwargs, released = _with_released_list(config, args, kwargs)
         super().__init__(*args, **kwargs)
+        warn_slow_cpu_bf16(self.args)
         # curriculum_order='released': the list that replaced the training set (TRL's own sampler draws from it)
         self.curriculum_list: ReleasedOrder | None = released
         self.curriculum_sampler: CurriculumSampler | None = None
