@@ -55,12 +55,14 @@ os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
 
 import numpy as np  # noqa: E402
 import route_task  # noqa: E402
+import torch  # noqa: E402
 from efficacy_report import goal_report, level_table, pilot_report, plot, summarise  # noqa: E402
 from transformers import TrainerCallback  # noqa: E402
 from transformers.trainer_callback import PrinterCallback, ProgressCallback  # noqa: E402
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
 from trl_curriculum.files import append_line, cut_torn_tail, write_atomic  # noqa: E402
+from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
 from trl_curriculum.trainer import CURRICULUM_SETTINGS  # noqa: E402
 
 BASE_ARMS = {
@@ -529,6 +531,7 @@ def run_arm(
     config = CurriculumGRPOConfig(
         output_dir=str(Path(workdir) / f"{arm}-{seed}" if progress is None else progress.folder),
         use_cpu=args.device == "cpu",
+        bf16=args.bf16,
         seed=seed,
         data_seed=seed,
         max_steps=args.steps,
@@ -620,7 +623,7 @@ def check_same_start(seed: int, now: dict, runs: list[dict]) -> None:
 
 
 def job_of(args, setting) -> dict:
-    keys = ("setting", "steps", "eval_every", "prompts_per_step", "generations", "lr", "sigma")
+    keys = ("setting", "steps", "eval_every", "prompts_per_step", "generations", "lr", "sigma", "bf16")
     return {**{k: getattr(args, k) for k in keys}, **setting.job()}
 
 
@@ -715,6 +718,12 @@ def main():
     parser.add_argument("--online-weight", type=float, default=0.0, help="adaptive arm: blend of the reward EMA")
     parser.add_argument("--device", default="cpu", help="cpu, or cuda on a GPU machine (the same job)")
     parser.add_argument(
+        "--bf16",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="train under bf16 autocast, TRL's default (--no-bf16: float32, a job of its own, its files named _fp32)",
+    )
+    parser.add_argument(
         "--run-checkpoints",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -757,7 +766,14 @@ def main():
         BASE_ARMS[arm]["curriculum_sigma"] = args.sigma
     BASE_ARMS["adaptive"]["curriculum_online_weight"] = args.online_weight
     target = args.target if args.target is not None else setting.default_target[args.setting]
-    stem = "curriculum_efficacy" + setting.stem_suffix[args.setting]
+    stem = "curriculum_efficacy" + setting.stem_suffix[args.setting] + ("" if args.bf16 else "_fp32")
+    if real and args.bf16 and args.device == "cpu" and not args.report and not cpu_has_native_bf16():
+        raise SystemExit(
+            f"The {args.setting} job trains under bf16 autocast (TRL's default), and this CPU "
+            f"({torch.backends.cpu.get_cpu_capability()}) has no native bfloat16 kernels: a run would take many "
+            "times as long (benchmarks/cpu_precision.py measures the ratio). Run it on a CPU with native bfloat16 "
+            "(AVX-512 or newer) or a GPU, or pass --no-bf16 for a float32 job of its own (its own runs file)."
+        )
     runs_path = out / f"{stem}.runs.jsonl"
     job = job_of(args, setting)
 
@@ -810,7 +826,8 @@ def main():
     described = (
         f"setting {args.setting}: {args.seeds} seed(s) x {args.steps} steps, {args.prompts_per_step} prompts x "
         f"{args.generations} generations per step, lr {setting.training_config()['learning_rate']}, sigma "
-        f"{args.sigma}; {len(results)} of {len(setting.arms) * args.seeds} runs finished; training time "
+        f"{args.sigma}, {'bf16 autocast' if args.bf16 else 'float32'}; {len(results)} of "
+        f"{len(setting.arms) * args.seeds} runs finished; training time "
         f"{minutes:.1f} min in all (this invocation {(time.perf_counter() - started) / 60:.1f} min)"
     )
     pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
