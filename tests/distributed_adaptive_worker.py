@@ -6,6 +6,8 @@ from pathlib import Path
 
 from factory import grpo_trainer, text_dataset
 
+from trl_curriculum.cli_args import end_process_group
+
 out = Path(sys.argv[1])
 
 
@@ -32,3 +34,4 @@ record = {
     "draws": [sampler.chunk_draw(0, c).indices.tolist() for c in range(6)],
 }
 (out / f"rank{trainer.accelerator.process_index}.json").write_text(json.dumps(record))
+end_process_group()  # else gloo's threads may abort the exit (SIGABRT after the work is done)

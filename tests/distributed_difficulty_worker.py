@@ -7,6 +7,7 @@ from pathlib import Path
 from factory import citynav_grpo_dataset, tiny_vlm
 from test_difficulty_callback import vl_trainer
 
+from trl_curriculum.cli_args import end_process_group
 from trl_curriculum.difficulty import DifficultyCallback
 
 city_root, cache, out = sys.argv[1], sys.argv[2], Path(sys.argv[3])
@@ -29,3 +30,4 @@ record = {
     "draws": [sampler.chunk_draw(0, c).indices.tolist() for c in range(3)],
 }
 (out / f"rank{trainer.accelerator.process_index}.json").write_text(json.dumps(record))
+end_process_group()  # else gloo's threads may abort the exit (SIGABRT after the work is done)

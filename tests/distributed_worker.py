@@ -7,6 +7,8 @@ from pathlib import Path
 
 from factory import StepRecorder, grpo_trainer, text_dataset
 
+from trl_curriculum.cli_args import end_process_group
+
 out = Path(sys.argv[1])
 recorder = StepRecorder()
 trainer = grpo_trainer(
@@ -29,3 +31,4 @@ record = {
     "mu": [h.get("curriculum/mu") for h in trainer.state.log_history],
 }
 (out / f"rank{trainer.accelerator.process_index}.json").write_text(json.dumps(record))
+end_process_group()  # else gloo's threads may abort the exit (SIGABRT after the work is done)

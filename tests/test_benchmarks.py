@@ -103,7 +103,7 @@ def route_trial(tmp_path):
     efficacy = pytest.importorskip("curriculum_efficacy")
     args = argparse.Namespace(
         pool=120, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
-        prompts_per_step=8, generations=8, device="cpu",
+        prompts_per_step=8, generations=8, device="cpu", bf16=True,
     )  # fmt: skip
     setting = efficacy.SETTINGS["balanced"]("balanced", args)
     return efficacy, args, setting, setting.prepare(0, tmp_path)

@@ -94,11 +94,23 @@ def parse_config(parser, argv, **kwargs):
 
 
 def run_script(main, parser, argv, prog: str):
-    """A recipe's entry point: ``main(*parsed)``, a refusal printed as ``prog: message`` and exit status 2."""
+    """A recipe's entry point: ``main(*parsed)``, a refusal printed as ``prog: message`` and exit status 2; a
+    finished multi-process run ends its process group (``end_process_group``)."""
     import sys
 
     try:
-        return main(*parse_config(parser, argv))
+        result = main(*parse_config(parser, argv))
     except REFUSALS as error:
         print(f"{prog}: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+    end_process_group()
+    return result
+
+
+def end_process_group() -> None:
+    """Destroys the default process group if one is up: left to the interpreter's exit, gloo's threads have
+    aborted a finished two-process CPU run here ("terminate called without an active exception", exit -6)."""
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
