@@ -1,7 +1,9 @@
 # SmolLM2-135M-Instruct on reasoning-gym's chain_sum, SA-GCS over the task's own levels (1 to 4 digits, 2 terms).
-# Pass --model_name_or_path $(trl-curriculum real-model). About 15 s a step on 2 CPU cores; a GPU: --use_cpu false.
+# Pass --model_name_or_path $(trl-curriculum real-model). About 15 s a step on 2 CPU cores (measured under bf16
+# on a CPU with native bfloat16); a GPU: --use_cpu false --bf16 true.
 output_dir: outputs/smollm2/grpo-reasoning-gym-chain-sum
 use_cpu: true
+bf16: false                   # float32: TRL's bf16 default is tens of times slower on a CPU without native bfloat16
 tasks: ["chain_sum:num_digits=0-3"]
 per_level: 50
 held_out_per_level: 20

@@ -2,6 +2,7 @@
 # A random tiny model's rewards check the pipeline, not the method.
 output_dir: outputs/tiny-cpu/grpo-reasoning-gym
 use_cpu: true
+bf16: false
 tasks: ["chain_sum:num_digits=0-1"]
 per_level: 16
 held_out_per_level: 4

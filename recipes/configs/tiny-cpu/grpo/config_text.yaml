@@ -2,6 +2,7 @@
 # A random tiny model's rewards check the pipeline, not the method.
 output_dir: outputs/tiny-cpu/grpo-text
 use_cpu: true
+bf16: false
 curriculum: gaussian
 curriculum_mu0: 0.0
 curriculum_sigma: 0.3
