@@ -740,6 +740,14 @@ def main():
     real = args.setting in ("smollm2-warm", "reasoning-gym")
     defaults = {"seeds": 3 if real else 5, "steps": 100 if real else 300, "eval_every": 10 if real else 25}
     defaults["prompts_per_step"] = 4 if real else 8
+    # before any model is loaded or converted
+    if real and args.bf16 and args.device == "cpu" and not args.report and not cpu_has_native_bf16():
+        raise SystemExit(
+            f"The {args.setting} job trains under bf16 autocast (TRL's default), and this CPU "
+            f"({torch.backends.cpu.get_cpu_capability()}) has no native bfloat16 kernels: a run would take many "
+            "times as long (benchmarks/cpu_precision.py measures the ratio). Run it on a CPU with native bfloat16 "
+            "(AVX-512 or newer) or a GPU, or pass --no-bf16 for a float32 job of its own (its own runs file)."
+        )
     for key, value in defaults.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
@@ -767,13 +775,6 @@ def main():
     BASE_ARMS["adaptive"]["curriculum_online_weight"] = args.online_weight
     target = args.target if args.target is not None else setting.default_target[args.setting]
     stem = "curriculum_efficacy" + setting.stem_suffix[args.setting] + ("" if args.bf16 else "_fp32")
-    if real and args.bf16 and args.device == "cpu" and not args.report and not cpu_has_native_bf16():
-        raise SystemExit(
-            f"The {args.setting} job trains under bf16 autocast (TRL's default), and this CPU "
-            f"({torch.backends.cpu.get_cpu_capability()}) has no native bfloat16 kernels: a run would take many "
-            "times as long (benchmarks/cpu_precision.py measures the ratio). Run it on a CPU with native bfloat16 "
-            "(AVX-512 or newer) or a GPU, or pass --no-bf16 for a float32 job of its own (its own runs file)."
-        )
     runs_path = out / f"{stem}.runs.jsonl"
     job = job_of(args, setting)
 

@@ -35,6 +35,7 @@ from datasets import Dataset, load_dataset
 
 from trl_curriculum.arithmetic import last_integer, last_integer_reward
 from trl_curriculum.completions import completion_text
+from trl_curriculum.files import write_atomic
 from trl_curriculum.offline import save_folder
 
 # (digits of a, digits of b) per level
@@ -163,10 +164,7 @@ def pass_rate_column(
     run stops, naming the rows that differ."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    source = workdir / "pool.jsonl"
-    with open(source, "w", encoding="utf-8") as f:
-        for row in pool:
-            f.write(json.dumps(row) + "\n")
+    source = write_atomic(workdir / "pool.jsonl", "".join(json.dumps(row) + "\n" for row in pool))
     committed = workdir / "scored"
     scored_with = _scoring_model_weights(committed)
     if scored_with is not None and recheck_dir is not None:

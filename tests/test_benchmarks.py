@@ -268,3 +268,11 @@ def test_a_seed_resumes_only_from_a_model_that_starts_where_its_finished_runs_st
     efficacy.check_same_start(1, {"step": 0, "reward": 0.9}, [])  # nothing finished: nothing to be paired with
     with pytest.raises(SystemExit, match="seed 1: the finished 'none' run .*'level0_accuracy': 0.5.*0.4"):
         efficacy.check_same_start(1, {**start, "level0_accuracy": 0.4}, runs)
+
+
+def test_a_real_model_bf16_job_is_refused_on_a_cpu_without_native_bfloat16(monkeypatch):
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    monkeypatch.setattr(efficacy, "cpu_has_native_bf16", lambda: False)
+    monkeypatch.setattr(sys, "argv", ["curriculum_efficacy.py", "--setting", "smollm2-warm"])
+    with pytest.raises(SystemExit, match="no native bfloat16 kernels.*--no-bf16"):
+        efficacy.main()  # before any model is loaded: the refusal comes first

@@ -1,7 +1,8 @@
 """The precision a CPU run trains in. TRL's configs turn ``bf16`` on unless ``fp16`` is asked for, and on a CPU
 that autocasts every matrix product to bfloat16: cheap where oneDNN has native bfloat16 kernels (AVX-512 and
-newer), but on an AVX2-only CPU those products take a slow path (``benchmarks/cpu_precision.py``: a linear layer
-of SmolLM2's shape 35x slower than in float32 on one such machine). Nothing is changed for the user; the trainer
+newer), but on an AVX2-only CPU those products take a slow path (``benchmarks/cpu_precision.py`` on one such
+machine: a linear layer of SmolLM2's MLP shape 16.8x slower than in float32, its architecture cut to two layers
+52.6x). Nothing is changed for the user; the trainer
 says so once, naming the flag."""
 
 from __future__ import annotations
