@@ -504,6 +504,13 @@ class ReasoningGymSetting:
         }
 
 
+# transformers 5.23 renamed gradient checkpointing to activation checkpointing (the old name warns from then on)
+CHECKPOINTING_FIELD = next(
+    name
+    for name in ("activation_checkpointing", "gradient_checkpointing")
+    if name in {f.name for f in dataclasses.fields(CurriculumGRPOConfig)}
+)
+
 SETTINGS = {
     "balanced": RouteSetting,
     "skewed": RouteSetting,
@@ -532,6 +539,9 @@ def run_arm(
         output_dir=str(Path(workdir) / f"{arm}-{seed}" if progress is None else progress.folder),
         use_cpu=args.device == "cpu",
         bf16=args.bf16,
+        # TRL's default recomputes every layer's forward in the backward; this model needs no memory trade, and the
+        # gradients are bit-identical without it (benchmarks/gradient_checkpointing.py: 0.84x the time, float32)
+        **{CHECKPOINTING_FIELD: False},
         seed=seed,
         data_seed=seed,
         max_steps=args.steps,

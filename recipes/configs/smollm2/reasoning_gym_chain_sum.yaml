@@ -4,6 +4,7 @@
 output_dir: outputs/smollm2/grpo-reasoning-gym-chain-sum
 use_cpu: true
 bf16: false                   # float32: TRL's bf16 default is tens of times slower on a CPU without native bfloat16
+gradient_checkpointing: false # TRL's default recomputes each layer in the backward: no memory to save here, 0.84x the time
 tasks: ["chain_sum:num_digits=0-3"]
 per_level: 50
 held_out_per_level: 20
