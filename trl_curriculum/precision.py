@@ -2,8 +2,7 @@
 that autocasts every matrix product to bfloat16: cheap where oneDNN has native bfloat16 kernels (AVX-512 and
 newer), but on an AVX2-only CPU those products take a slow path (``benchmarks/cpu_precision.py`` on one such
 machine: a linear layer of SmolLM2's MLP shape 16.8x slower than in float32, its architecture cut to two layers
-52.6x). Nothing is changed for the user; the trainer
-says so once, naming the flag."""
+52.6x). Nothing is changed for the user; the trainer says so once, naming the flag."""
 
 from __future__ import annotations
 
