@@ -27,6 +27,8 @@ Settings (``--setting``):
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --seeds 8      # the campaign (resumable)
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda  # the same on a GPU
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --report       # the table of the runs so far
+    python benchmarks/curriculum_efficacy.py --setting smollm2-warm --threads 1 &  # once per core: the copies
+                                                                                   # share the campaign's runs
     python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
@@ -34,7 +36,9 @@ benchmark resumes where it stopped (in the real-model settings a run killed mid-
 held-out scoring under ``<cache>/runs/<stem>/<arm>-<seed>`` and resumes from its latest checkpoint; the folder is
 removed once the run's line is written; ``--no-run-checkpoints`` turns it off), a larger ``--seeds`` adds seeds
 to the same job, and a job with other settings is refused, naming them; so is a run of an arm whose curriculum
-settings (every ``curriculum_*`` field, defaults included) are no longer those it ran with. Writes
+settings (every ``curriculum_*`` field, defaults included) are no longer those it ran with. Copies of the command
+started side by side share the job: each run is trained by the copy that locks it first (``claimed_runs``), the
+others pass it over, and a copy killed mid-run leaves it to the next copy or invocation to resume. Writes
 ``<out>/<stem>.md``, ``.json`` and ``.png`` (held-out score against completions generated).
 """
 
@@ -47,7 +51,8 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -61,7 +66,7 @@ from transformers import TrainerCallback  # noqa: E402
 from transformers.trainer_callback import PrinterCallback, ProgressCallback  # noqa: E402
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
-from trl_curriculum.files import append_line, cut_torn_tail, write_atomic  # noqa: E402
+from trl_curriculum.files import append_line, cut_torn_tail, locked, write_atomic  # noqa: E402
 from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
 from trl_curriculum.trainer import CURRICULUM_SETTINGS  # noqa: E402
 
@@ -700,6 +705,33 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
     return runs
 
 
+def claimed_runs(
+    order: Sequence[tuple[int, str]], lock_folder: Path | None, finished: Callable[[], list[dict]]
+) -> Iterator[tuple[str, int, list[dict]]]:
+    """The runs of ``order`` (seed, arm) this process is to train, each yielded (arm, seed, the finished runs)
+    while it holds the run's lock in ``lock_folder``: so copies of the command started side by side (one per core,
+    ``--threads 1``) share a campaign. A run another copy holds is passed over; one that a copy finished since
+    this one last read the runs file (``finished()``, read again after the lock is taken) is not run twice. A copy
+    that dies releases its run, and the next copy to reach it resumes it from its checkpoint. ``lock_folder``
+    None: no lock (a job without a runs file)."""
+    for seed, arm in order:
+        if lock_folder is None:
+            results = finished()
+            if not any(r["arm"] == arm and r["seed"] == seed for r in results):
+                yield arm, seed, results
+            continue
+        lock = lock_folder / f"{arm}-{seed}.lock"
+        with locked(lock, wait=False) as mine:
+            if not mine:
+                print(f"  seed {seed} {arm}: another copy of this command is training it; passed over", flush=True)
+                continue
+            results = finished()
+            if any(r["arm"] == arm and r["seed"] == seed for r in results):
+                continue
+            yield arm, seed, results
+            lock.unlink()  # finished; a copy still waiting on this lock file finds the run in the runs file
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke test: 1 seed, 30 steps, small sets (no claim)")
@@ -727,6 +759,14 @@ def main():
     parser.add_argument("--sigma", type=float, default=0.3, help="sigma of the gaussian and adaptive arms")
     parser.add_argument("--online-weight", type=float, default=0.0, help="adaptive arm: blend of the reward EMA")
     parser.add_argument("--device", default="cpu", help="cpu, or cuda on a GPU machine (the same job)")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="CPU threads of this process (default: torch's, one per core). With --threads 1, start one copy of "
+        "the command per core: the copies share the campaign's runs (1.16x the throughput of one copy on two "
+        "cores, benchmarks/parallel_runs.py; the gradients are bit-identical at any thread count)",
+    )
     parser.add_argument(
         "--bf16",
         action=argparse.BooleanOptionalAction,
@@ -761,6 +801,11 @@ def main():
     for key, value in defaults.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
+    if args.threads is not None:
+        if args.threads < 1:
+            raise SystemExit(f"--threads {args.threads}: a process needs at least one thread.")
+        torch.set_num_threads(args.threads)
+        os.environ["OMP_NUM_THREADS"] = str(args.threads)  # the column's scoring runs as a command of its own
     if args.quick:
         if real:
             raise SystemExit(
@@ -791,7 +836,18 @@ def main():
     def arm_config(arm):
         return resolved_arm(setting.arm_overrides(arm))
 
-    results = [] if args.quick else finished_runs(runs_path, job, arm_config, read_only=args.report)
+    runs_folder = Path(args.cache) / "runs" / stem
+    runs_file_lock = runs_folder / "runs-file.lock"  # copies of the command side by side read and append in turn
+
+    def finished(read_only: bool = False) -> list[dict]:
+        if args.quick:
+            return results
+        if read_only:
+            return finished_runs(runs_path, job, arm_config, read_only=True)
+        with locked(runs_file_lock):
+            return finished_runs(runs_path, job, arm_config)
+
+    results: list[dict] = [] if args.quick else finished(read_only=args.report)
     done = {(r["arm"], r["seed"]) for r in results}
     if args.report and not results:
         raise SystemExit(f"--report: {runs_path} holds no finished run of this job yet.")
@@ -801,7 +857,6 @@ def main():
             f"--run-checkpoints checkpoints at each held-out scoring, so --steps ({args.steps}) must be a multiple "
             f"of --eval-every ({args.eval_every}), or pass --no-run-checkpoints."
         )
-    runs_folder = Path(args.cache) / "runs" / stem
 
     def progress_of(arm, seed):
         identity = {"job": job, "arm": arm, "arm_config": arm_config(arm), "seed": seed, "device": args.device}
@@ -811,26 +866,32 @@ def main():
     for arm, seed in () if args.report else done:
         shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
+    order = [] if args.report else [(seed, arm) for seed in range(args.seeds) for arm in setting.arms]
     with tempfile.TemporaryDirectory() as workdir:
-        for seed in range(args.seeds):
-            todo = [] if args.report else [arm for arm in setting.arms if (arm, seed) not in done]
-            if not todo:
-                continue
-            trial = setting.prepare(seed, Path(workdir))
-            for arm in todo:
-                progress = progress_of(arm, seed) if checkpointing else None
-                paired = [r for r in results if r["seed"] == seed]
-                result = run_arm(arm, seed, setting, trial, args, workdir, progress, paired)
+        trials = {}  # the seed being trained: its pool, column and models (a copy moves through the seeds in order)
+        for arm, seed, results in claimed_runs(order, None if args.quick else runs_folder, finished):
+            if seed not in trials:
+                trials.clear()
+                # one copy at a time builds a seed's warm start and column; the others find them made
+                with nullcontext() if args.quick else locked(runs_folder / f"seed{seed}.lock"):
+                    trials[seed] = setting.prepare(seed, Path(workdir))
+            progress = progress_of(arm, seed) if checkpointing else None
+            paired = [r for r in results if r["seed"] == seed]
+            result = run_arm(arm, seed, setting, trials[seed], args, workdir, progress, paired)
+            if args.quick:
                 results.append(result)
-                if not args.quick:
+            else:
+                with locked(runs_file_lock):
                     append_line(runs_path, json.dumps(result))
-                if progress is not None:
-                    shutil.rmtree(progress.folder, ignore_errors=True)
-                print(
-                    f"  seed {seed} {arm:>22}: final {result['final_reward']:.3f}, area {result['area']:.3f}, "
-                    f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s",
-                    flush=True,
-                )
+            if progress is not None:
+                shutil.rmtree(progress.folder, ignore_errors=True)
+            print(
+                f"  seed {seed} {arm:>22}: final {result['final_reward']:.3f}, area {result['area']:.3f}, "
+                f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s",
+                flush=True,
+            )
+    if not args.quick:  # every copy's runs, as the file holds them now
+        results = finished(read_only=True)
     results = [r for r in results if r["seed"] < args.seeds and r["arm"] in setting.arms]
     table, summary = summarise(results, setting, target)
     minutes = sum(r["seconds"] for r in results) / 60

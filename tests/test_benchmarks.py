@@ -76,6 +76,39 @@ def test_a_torn_last_run_is_cut_off_and_no_run_counts_twice(tmp_path):
         efficacy.finished_runs(path, job, arms.get)
 
 
+def test_copies_side_by_side_share_the_runs_and_a_dead_copy_releases_its_own(tmp_path):
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    from trl_curriculum.files import locked
+
+    order = [(0, "none"), (0, "uniform"), (1, "none"), (1, "uniform")]
+    runs = [{"arm": "uniform", "seed": 1}]  # finished by another copy after this one read the runs file
+    # another process holds (0, uniform) and is then killed: it is passed over while held, trained once released
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import fcntl, os, sys, time; d = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
+         "fcntl.flock(d, fcntl.LOCK_EX); print('held', flush=True); time.sleep(60)", str(tmp_path / "uniform-0.lock")],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        claimed = []
+        for arm, seed, finished in efficacy.claimed_runs(order, tmp_path, lambda: runs):
+            assert finished is runs and (tmp_path / f"{arm}-{seed}.lock").exists()  # held while it trains
+            with locked(tmp_path / f"{arm}-{seed}.lock", wait=False) as other:
+                assert not other  # a second copy reaching this run now passes it over
+            claimed.append((seed, arm))
+        assert claimed == [(0, "none"), (1, "none")]
+        assert not (tmp_path / "none-0.lock").exists() and (tmp_path / "uniform-0.lock").exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    assert [(seed, arm) for arm, seed, _ in efficacy.claimed_runs(order[:2], tmp_path, lambda: runs)] == [
+        (0, "none"),
+        (0, "uniform"),
+    ]
+    # no lock folder (the smoke run keeps no runs file): every unfinished run, in order
+    assert [(s, a) for a, s, _ in efficacy.claimed_runs(order, None, lambda: runs)] == order[:3]
+
+
 def test_paired_intervals_and_the_seed_count_by_hand():
     stats_module = pytest.importorskip("efficacy_stats")
     mean, low, high = stats_module.t_interval([0.1, 0.2, 0.3])

@@ -3,12 +3,16 @@
 - ``write_atomic``: a whole file written beside its destination, flushed to disk, then renamed over it (a
   reader sees the old file or the new one, never half of one);
 - ``append_line``: one record appended to a log and flushed to disk; a kill mid-append leaves at most a torn
-  last line, which ``cut_torn_tail`` removes before the next append, so no record is glued to a fragment.
+  last line, which ``cut_torn_tail`` removes before the next append, so no record is glued to a fragment;
+- ``locked``: an exclusive lock on a file that processes sharing a job hold while they touch what it guards; the
+  kernel releases it when its holder exits or is killed, so no lock outlives a dead process.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -66,3 +70,27 @@ def append_line(path, line: str) -> None:
         f.write(line + "\n")
         f.flush()
         os.fsync(f.fileno())
+
+
+@contextmanager
+def locked(path, wait: bool = True) -> Iterator[bool]:
+    """Hold an exclusive advisory lock (``flock``) on ``path``, created if missing, for the block. With ``wait``,
+    block until it is free and yield True; without, yield False at once when another holder has it. Two opens of
+    the file conflict even within one process; the lock goes with the process (exit, kill), never stale. POSIX
+    only: elsewhere it raises, naming the platform."""
+    try:
+        import fcntl
+    except ImportError:
+        raise OSError(f"Locking a file shared by processes needs POSIX flock, which {os.name!r} lacks.") from None
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        yield True
+    finally:
+        os.close(descriptor)
