@@ -396,7 +396,13 @@ class WarmSumsSetting:
         task, args = self.task, self.args
         held_out = task.sums_dataset(args.held_out_per_level, seed=5000 + seed)
         pool = task.sums_dataset(args.pool_per_level, seed=1000 + seed, exclude=task.operand_pairs(held_out))
-        warm = task.format_warm_start(self.model_path, self.cache / f"seed{seed}" / "warm", seed, device=args.device)
+        # copies of the command side by side: one at a time builds a seed's warm start and column, the others find
+        # them made (the bf16 and float32 jobs share both)
+        build_lock = Path(args.out) / ".locks" / f"{self.name}-seed{seed}.lock"
+        with locked(build_lock):
+            warm = task.format_warm_start(
+                self.model_path, self.cache / f"seed{seed}" / "warm", seed, device=args.device
+            )
         tokenizer = self.tokenizer
 
         def score(model):
@@ -412,12 +418,13 @@ class WarmSumsSetting:
                 f"format, not the skill. Delete {warm} and raise its steps."
             )
         folder = Path(args.out) / "smollm2_warm_scores" / f"seed{seed}"
-        scored = task.pass_rate_column(
-            *(warm, pool, folder, self.score_samples, task.COMPLETION_TOKENS),
-            seed=seed,
-            device=args.device,
-            recheck_dir=warm.parent / "recheck",
-        )
+        with locked(build_lock):
+            scored = task.pass_rate_column(
+                *(warm, pool, folder, self.score_samples, task.COMPLETION_TOKENS),
+                seed=seed,
+                device=args.device,
+                recheck_dir=warm.parent / "recheck",
+            )
         d, levels = np.asarray(scored["difficulty"]), np.asarray(scored["level"])
         by_level = ", ".join(f"{lv}: {1 - d[levels == lv].mean():.2f}" for lv in task.LEVELS)
         held = ", ".join(f"{lv}: {start[f'level{lv}_accuracy']:.2f}" for lv in task.LEVELS)
@@ -603,6 +610,7 @@ def run_arm(
         "arm_config": resolved_arm(overrides),
         "seed": seed,
         "device": args.device,
+        "threads": torch.get_num_threads(),  # what the seconds depend on (benchmarks/parallel_runs.py)
         "curve": held.curve,
         "final_reward": rewards[-1],
         "final_success": held.curve[-1]["success"],
@@ -710,26 +718,49 @@ def claimed_runs(
 ) -> Iterator[tuple[str, int, list[dict]]]:
     """The runs of ``order`` (seed, arm) this process is to train, each yielded (arm, seed, the finished runs)
     while it holds the run's lock in ``lock_folder``: so copies of the command started side by side (one per core,
-    ``--threads 1``) share a campaign. A run another copy holds is passed over; one that a copy finished since
-    this one last read the runs file (``finished()``, read again after the lock is taken) is not run twice. A copy
-    that dies releases its run, and the next copy to reach it resumes it from its checkpoint. ``lock_folder``
+    ``--threads 1``) share a campaign. A run another copy holds is passed over, then waited for once the others are
+    done: when its copy finishes it, it is in the runs file and skipped; when its copy dies (the kernel releases
+    the lock), this copy takes it over and resumes it from its checkpoint. A run a copy finished since this one
+    last read the runs file (``finished()``, read again once the lock is held) is not run twice. ``lock_folder``
     None: no lock (a job without a runs file)."""
+
+    def unfinished(seed, arm):
+        results = finished()
+        return results if not any(r["arm"] == arm and r["seed"] == seed for r in results) else None
+
+    passed_over = []
     for seed, arm in order:
         if lock_folder is None:
-            results = finished()
-            if not any(r["arm"] == arm and r["seed"] == seed for r in results):
+            if (results := unfinished(seed, arm)) is not None:
                 yield arm, seed, results
             continue
-        lock = lock_folder / f"{arm}-{seed}.lock"
-        with locked(lock, wait=False) as mine:
+        with locked(lock_folder / f"{arm}-{seed}.lock", wait=False) as mine:
             if not mine:
                 print(f"  seed {seed} {arm}: another copy of this command is training it; passed over", flush=True)
-                continue
-            results = finished()
-            if any(r["arm"] == arm and r["seed"] == seed for r in results):
-                continue
-            yield arm, seed, results
-            lock.unlink()  # finished; a copy still waiting on this lock file finds the run in the runs file
+                passed_over.append((seed, arm))
+            elif (results := unfinished(seed, arm)) is not None:
+                yield arm, seed, results
+    for seed, arm in passed_over:
+        with locked(lock_folder / f"{arm}-{seed}.lock"):  # until its copy finishes it or dies
+            if (results := unfinished(seed, arm)) is not None:
+                print(f"  seed {seed} {arm}: the copy that was training it stopped; taken over", flush=True)
+                yield arm, seed, results
+
+
+def record_run(path: Path, lock: Path, job: dict, arm_config, result: dict) -> bool:
+    """Append a finished run's line to the runs file at ``path``, holding its ``lock``: after the lines other
+    copies wrote (a torn one, a copy killed mid-write, cut off first), and only if the run started from the model
+    its seed's runs finished so far started from (``check_same_start``: two copies may start a seed's arms at
+    once). A run the file already holds is not appended again (False)."""
+    with locked(lock):
+        runs = finished_runs(path, job, arm_config)
+        seed, arm = result["seed"], result["arm"]
+        if any(r["arm"] == arm and r["seed"] == seed for r in runs):
+            print(f"{path} already holds arm {arm!r} seed {seed}; this run's line is not added again.", flush=True)
+            return False
+        check_same_start(seed, result["curve"][0], [r for r in runs if r["seed"] == seed])
+        append_line(path, json.dumps(result))
+        return True
 
 
 def main():
@@ -764,8 +795,8 @@ def main():
         type=int,
         default=None,
         help="CPU threads of this process (default: torch's, one per core). With --threads 1, start one copy of "
-        "the command per core: the copies share the campaign's runs (1.16x the throughput of one copy on two "
-        "cores, benchmarks/parallel_runs.py; the gradients are bit-identical at any thread count)",
+        "the command per core: the copies share the campaign's runs (more steps a minute on a small CPU: "
+        "benchmarks/parallel_runs.py measures it, and whether the gradients change with the thread count)",
     )
     parser.add_argument(
         "--bf16",
@@ -837,7 +868,9 @@ def main():
         return resolved_arm(setting.arm_overrides(arm))
 
     runs_folder = Path(args.cache) / "runs" / stem
-    runs_file_lock = runs_folder / "runs-file.lock"  # copies of the command side by side read and append in turn
+    # beside the runs file, which copies of the command side by side read and append in turn
+    lock_folder = out / ".locks" / stem
+    runs_file_lock = lock_folder / "runs-file.lock"
 
     def finished(read_only: bool = False) -> list[dict]:
         if args.quick:
@@ -869,20 +902,17 @@ def main():
     order = [] if args.report else [(seed, arm) for seed in range(args.seeds) for arm in setting.arms]
     with tempfile.TemporaryDirectory() as workdir:
         trials = {}  # the seed being trained: its pool, column and models (a copy moves through the seeds in order)
-        for arm, seed, results in claimed_runs(order, None if args.quick else runs_folder, finished):
+        for arm, seed, results in claimed_runs(order, None if args.quick else lock_folder, finished):
             if seed not in trials:
                 trials.clear()
-                # one copy at a time builds a seed's warm start and column; the others find them made
-                with nullcontext() if args.quick else locked(runs_folder / f"seed{seed}.lock"):
-                    trials[seed] = setting.prepare(seed, Path(workdir))
+                trials[seed] = setting.prepare(seed, Path(workdir))
             progress = progress_of(arm, seed) if checkpointing else None
             paired = [r for r in results if r["seed"] == seed]
             result = run_arm(arm, seed, setting, trials[seed], args, workdir, progress, paired)
             if args.quick:
                 results.append(result)
             else:
-                with locked(runs_file_lock):
-                    append_line(runs_path, json.dumps(result))
+                record_run(runs_path, runs_file_lock, job, arm_config, result)
             if progress is not None:
                 shutil.rmtree(progress.folder, ignore_errors=True)
             print(
@@ -890,8 +920,16 @@ def main():
                 f"zero-spread groups {result['frac_reward_zero_std']:.2f}, {result['seconds']:.0f} s",
                 flush=True,
             )
-    if not args.quick:  # every copy's runs, as the file holds them now
-        results = finished(read_only=True)
+    # the report: every copy's runs as the file holds them now, written while no copy appends (no older report
+    # written over a newer one)
+    with nullcontext() if args.quick else locked(runs_file_lock):
+        if not args.quick:
+            results = finished(read_only=True)
+        write_report(results, setting, args, target, out / (stem + ("_pilot" if args.pilot else "")), started)
+
+
+def write_report(results: list[dict], setting, args, target, stem_out: Path, started: float) -> None:
+    """The table, pilot sizing, goal check and level table of ``results`` into ``stem_out``.md, .json and .png."""
     results = [r for r in results if r["seed"] < args.seeds and r["arm"] in setting.arms]
     table, summary = summarise(results, setting, target)
     minutes = sum(r["seconds"] for r in results) / 60
@@ -912,7 +950,6 @@ def main():
         + ([f"## The goal: {goal['text']}", "", verdict, ""] if verdict else [])
         + (["## Held-out score by level (mean over seeds)", "", levels, ""] if levels else [])
     )
-    stem_out = out / (stem + ("_pilot" if args.pilot else ""))
     write_atomic(stem_out.with_suffix(".md"), text)
     compact = [{k: v for k, v in r.items() if k != "groups"} for r in results]  # the groups stay in the runs file
     write_atomic(

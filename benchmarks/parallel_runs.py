@@ -113,16 +113,22 @@ def layout(processes: int, threads: int, steps: int, workdir: Path, tag: str) ->
         )
         for i in range(processes)
     ]
-    for w in workers:
-        if w.stdout.readline().strip() != "ready":
-            raise SystemExit(f"a worker failed to start (exit {w.wait()})")
-    go.touch()
-    reports = []
-    for w in workers:
-        out, _ = w.communicate()
-        if w.returncode:
-            raise SystemExit(f"a worker failed (exit {w.returncode})")
-        reports.append(json.loads(out.strip().splitlines()[-1]))
+    try:
+        for w in workers:
+            if w.stdout.readline().strip() != "ready":
+                raise SystemExit(f"a worker failed to start (exit {w.wait()})")
+        go.touch()
+        reports = []
+        for w in workers:
+            out, _ = w.communicate()
+            if w.returncode:
+                raise SystemExit(f"a worker failed (exit {w.returncode})")
+            reports.append(json.loads(out.strip().splitlines()[-1]))
+    finally:  # no worker outlives a failed layout (a ready one would wait for its go file forever)
+        for w in workers:
+            if w.poll() is None:
+                w.kill()
+                w.wait()
     wall = max(r["end"] for r in reports) - min(r["start"] for r in reports)
     return 60 * sum(r["steps"] for r in reports) / wall
 

@@ -76,13 +76,13 @@ def test_a_torn_last_run_is_cut_off_and_no_run_counts_twice(tmp_path):
         efficacy.finished_runs(path, job, arms.get)
 
 
-def test_copies_side_by_side_share_the_runs_and_a_dead_copy_releases_its_own(tmp_path):
+def test_copies_side_by_side_share_the_runs_and_a_dead_copy_s_run_is_taken_over(tmp_path):
     efficacy = pytest.importorskip("curriculum_efficacy")
     from trl_curriculum.files import locked
 
     order = [(0, "none"), (0, "uniform"), (1, "none"), (1, "uniform")]
     runs = [{"arm": "uniform", "seed": 1}]  # finished by another copy after this one read the runs file
-    # another process holds (0, uniform) and is then killed: it is passed over while held, trained once released
+    # another process trains (0, uniform): passed over while it lives, taken over once it is killed
     holder = subprocess.Popen(
         [sys.executable, "-c", "import fcntl, os, sys, time; d = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
          "fcntl.flock(d, fcntl.LOCK_EX); print('held', flush=True); time.sleep(60)", str(tmp_path / "uniform-0.lock")],
@@ -92,21 +92,47 @@ def test_copies_side_by_side_share_the_runs_and_a_dead_copy_releases_its_own(tmp
         assert holder.stdout.readline().strip() == "held"
         claimed = []
         for arm, seed, finished in efficacy.claimed_runs(order, tmp_path, lambda: runs):
-            assert finished is runs and (tmp_path / f"{arm}-{seed}.lock").exists()  # held while it trains
+            assert finished is runs
             with locked(tmp_path / f"{arm}-{seed}.lock", wait=False) as other:
-                assert not other  # a second copy reaching this run now passes it over
+                assert not other  # held while it trains: a second copy reaching it now passes it over
             claimed.append((seed, arm))
-        assert claimed == [(0, "none"), (1, "none")]
-        assert not (tmp_path / "none-0.lock").exists() and (tmp_path / "uniform-0.lock").exists()
+            if (seed, arm) == (1, "none"):
+                holder.kill()  # the other copy dies mid-run
+                holder.wait()
+        assert claimed == [(0, "none"), (1, "none"), (0, "uniform")]
     finally:
         holder.kill()
         holder.wait()
-    assert [(seed, arm) for arm, seed, _ in efficacy.claimed_runs(order[:2], tmp_path, lambda: runs)] == [
-        (0, "none"),
-        (0, "uniform"),
-    ]
+    # a passed-over run its copy finishes meanwhile is waited for, then skipped
+    with locked(tmp_path / "none-0.lock"):
+        claims = efficacy.claimed_runs(order[:2], tmp_path, lambda: runs)
+        assert next(claims)[:2] == ("uniform", 0)
+        runs.append({"arm": "none", "seed": 0})
+    assert list(claims) == []
     # no lock folder (the smoke run keeps no runs file): every unfinished run, in order
-    assert [(s, a) for a, s, _ in efficacy.claimed_runs(order, None, lambda: runs)] == order[:3]
+    assert [(s, a) for a, s, _ in efficacy.claimed_runs(order, None, lambda: runs[:1])] == order[:3]
+
+
+def test_a_finished_run_is_recorded_after_a_torn_line_and_only_from_its_seed_s_start(tmp_path):
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    path, lock, job = tmp_path / "runs.jsonl", tmp_path / "runs.lock", {"setting": "smollm2-warm"}
+    arms = {arm: {"curriculum": arm} for arm in ("none", "uniform", "thompson")}
+    start = {"step": 0, "reward": 0.26}
+
+    def run(arm, first=start):
+        return {"arm": arm, "arm_config": arms[arm], "seed": 0, "curve": [first, {"step": 10, "reward": 0.4}]}
+
+    efficacy.finished_runs(path, job, arms.get)
+    with open(path, "a") as f:
+        f.write('{"arm": "none", "se')  # another copy killed while it wrote its line
+    assert efficacy.record_run(path, lock, job, arms.get, run("uniform"))
+    assert [r["arm"] for r in efficacy.finished_runs(path, job, arms.get)] == ["uniform"]
+    assert all(json.loads(line) for line in path.read_text().splitlines())  # nothing glued to the fragment
+    assert not efficacy.record_run(path, lock, job, arms.get, run("uniform"))  # held already: not twice
+    # two copies started the seed's arms at once: the second to finish is checked against the first
+    with pytest.raises(SystemExit, match="not the same starting model"):
+        efficacy.record_run(path, lock, job, arms.get, run("thompson", {"step": 0, "reward": 0.3}))
+    assert len(path.read_text().splitlines()) == 2
 
 
 def test_paired_intervals_and_the_seed_count_by_hand():

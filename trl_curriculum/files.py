@@ -88,9 +88,9 @@ def locked(path, wait: bool = True) -> Iterator[bool]:
     try:
         try:
             fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+            held = True
         except BlockingIOError:
-            yield False
-            return
-        yield True
+            held = False
+        yield held  # outside the except: an error in the block is not chained to the busy lock
     finally:
         os.close(descriptor)
