@@ -27,8 +27,9 @@ Settings (``--setting``):
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --seeds 8      # the campaign (resumable)
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda  # the same on a GPU
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --report       # the table of the runs so far
-    python benchmarks/curriculum_efficacy.py --setting smollm2-warm --threads 1 &  # once per core: the copies
-                                                                                   # share the campaign's runs
+    CUDA_VISIBLE_DEVICES=0 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
+    CUDA_VISIBLE_DEVICES=1 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
+                                                     # one copy per GPU: the copies share the campaign's runs
     python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
@@ -717,8 +718,8 @@ def claimed_runs(
     order: Sequence[tuple[int, str]], lock_folder: Path | None, finished: Callable[[], list[dict]]
 ) -> Iterator[tuple[str, int, list[dict]]]:
     """The runs of ``order`` (seed, arm) this process is to train, each yielded (arm, seed, the finished runs)
-    while it holds the run's lock in ``lock_folder``: so copies of the command started side by side (one per core,
-    ``--threads 1``) share a campaign. A run another copy holds is passed over, then waited for once the others are
+    while it holds the run's lock in ``lock_folder``: so copies of the command started side by side (e.g.
+    one per GPU) share a campaign. A run another copy holds is passed over, then waited for once the others are
     done: when its copy finishes it, it is in the runs file and skipped; when its copy dies (the kernel releases
     the lock), this copy takes it over and resumes it from its checkpoint. A run a copy finished since this one
     last read the runs file (``finished()``, read again once the lock is held) is not run twice. ``lock_folder``
@@ -794,9 +795,9 @@ def main():
         "--threads",
         type=int,
         default=None,
-        help="CPU threads of this process (default: torch's, one per core). With --threads 1, start one copy of "
-        "the command per core: the copies share the campaign's runs (more steps a minute on a small CPU: "
-        "benchmarks/parallel_runs.py measures it, and whether the gradients change with the thread count)",
+        help="CPU threads of this process (default: torch's, one per core), for copies of the command side by "
+        "side on one CPU, which share the campaign's runs as copies on separate GPUs do (on this project's 2-core "
+        "machine two one-thread copies trained the real-model campaign slower than one copy: README, Benchmarks)",
     )
     parser.add_argument(
         "--bf16",

@@ -14,6 +14,11 @@ It prints steps per minute of each layout and the ratio apart / together (above 
 campaign sooner), and whether one thread and ``--cores`` threads give bit-identical gradients (if not, the
 thread count is one more thing a run's floating-point path depends on, like the precision).
 
+The step is a proxy (plain ``generate`` and a full-vocabulary loss, not TRL's trainer with its chunked log-probs,
+held-out scoring and checkpoints): on the project's 2-core machine it measured 1.12x for two one-thread
+processes, while the real-model campaign's own 10-step blocks ran at ~0.87x with two copies. Trust the
+campaign's blocks; use this to compare machines or thread layouts quickly.
+
     python benchmarks/parallel_runs.py [--cores 2] [--steps 3] [--repeats 2]
 """
 
