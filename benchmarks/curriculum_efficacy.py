@@ -797,7 +797,7 @@ def main():
         default=None,
         help="CPU threads of this process (default: torch's, one per core), for copies of the command side by "
         "side on one CPU, which share the campaign's runs as copies on separate GPUs do (on this project's 2-core "
-        "machine two one-thread copies trained the real-model campaign slower than one copy: README, Benchmarks)",
+        "machine two one-thread copies trained the real-model campaign no faster than one copy: README, Benchmarks)",
     )
     parser.add_argument(
         "--bf16",

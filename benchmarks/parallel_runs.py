@@ -16,8 +16,9 @@ thread count is one more thing a run's floating-point path depends on, like the 
 
 The step is a proxy (plain ``generate`` and a full-vocabulary loss, not TRL's trainer with its chunked log-probs,
 held-out scoring and checkpoints): on the project's 2-core machine it measured 1.12x for two one-thread
-processes, while the real-model campaign's own 10-step blocks ran at ~0.87x with two copies. Trust the
-campaign's blocks; use this to compare machines or thread layouts quickly.
+processes, while the real-model campaign's own 10-step blocks ran at 0.81-1.18x with two copies (~0.98x over
+four blocks; the machine's speed drifted by more than the effect). Use this to compare thread layouts quickly,
+and check the trainer's own step times before changing a campaign.
 
     python benchmarks/parallel_runs.py [--cores 2] [--steps 3] [--repeats 2]
 """
