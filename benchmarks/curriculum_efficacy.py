@@ -39,7 +39,7 @@ removed once the run's line is written; ``--no-run-checkpoints`` turns it off), 
 to the same job, and a job with other settings is refused, naming them; so is a run of an arm whose curriculum
 settings (every ``curriculum_*`` field, defaults included) are no longer those it ran with. Copies of the command
 started side by side share the job: each run is trained by the copy that locks it first (``claimed_runs``), the
-others pass it over, and a copy killed mid-run leaves it to the next copy or invocation to resume. Writes
+others pass it over and come back to it at the end, taking over (from its checkpoint) a run whose copy died. Writes
 ``<out>/<stem>.md``, ``.json`` and ``.png`` (held-out score against completions generated).
 """
 
@@ -714,6 +714,11 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
     return runs
 
 
+def holds(runs: list[dict], arm: str, seed: int) -> bool:
+    """Whether ``runs`` hold a finished run of ``arm`` on ``seed``."""
+    return any(r["arm"] == arm and r["seed"] == seed for r in runs)
+
+
 def claimed_runs(
     order: Sequence[tuple[int, str]], lock_folder: Path | None, finished: Callable[[], list[dict]]
 ) -> Iterator[tuple[str, int, list[dict]]]:
@@ -727,7 +732,7 @@ def claimed_runs(
 
     def unfinished(seed, arm):
         results = finished()
-        return results if not any(r["arm"] == arm and r["seed"] == seed for r in results) else None
+        return None if holds(results, arm, seed) else results
 
     passed_over = []
     for seed, arm in order:
@@ -756,7 +761,7 @@ def record_run(path: Path, lock: Path, job: dict, arm_config, result: dict) -> b
     with locked(lock):
         runs = finished_runs(path, job, arm_config)
         seed, arm = result["seed"], result["arm"]
-        if any(r["arm"] == arm and r["seed"] == seed for r in runs):
+        if holds(runs, arm, seed):
             print(f"{path} already holds arm {arm!r} seed {seed}; this run's line is not added again.", flush=True)
             return False
         check_same_start(seed, result["curve"][0], [r for r in runs if r["seed"] == seed])
@@ -900,16 +905,15 @@ def main():
     for arm, seed in () if args.report else done:
         shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
-    order = [] if args.report else [(seed, arm) for seed in range(args.seeds) for arm in setting.arms]
+    order = [] if args.report else [(s, a) for s in range(args.seeds) for a in setting.arms if (a, s) not in done]
     with tempfile.TemporaryDirectory() as workdir:
-        trials = {}  # the seed being trained: its pool, column and models (a copy moves through the seeds in order)
+        trial_seed, trial = None, None  # the seed being trained (a copy moves through the seeds in order)
         for arm, seed, results in claimed_runs(order, None if args.quick else lock_folder, finished):
-            if seed not in trials:
-                trials.clear()
-                trials[seed] = setting.prepare(seed, Path(workdir))
+            if seed != trial_seed:
+                trial_seed, trial = seed, setting.prepare(seed, Path(workdir))
             progress = progress_of(arm, seed) if checkpointing else None
             paired = [r for r in results if r["seed"] == seed]
-            result = run_arm(arm, seed, setting, trials[seed], args, workdir, progress, paired)
+            result = run_arm(arm, seed, setting, trial, args, workdir, progress, paired)
             if args.quick:
                 results.append(result)
             else:

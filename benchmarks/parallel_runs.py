@@ -31,6 +31,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -168,8 +169,6 @@ def main():
         return child(args)
     if args.cores < 2:
         raise SystemExit(f"--cores {args.cores}: there is nothing to share below two cores.")
-    import tempfile
-
     print(f"SmolLM2-135M-Instruct, float32, a step = 4 prompts x 8 completions of 24 tokens; {args.cores} cores")
     ratios = []
     with tempfile.TemporaryDirectory() as workdir:
