@@ -23,8 +23,10 @@ answer (free text is read as it comes; nothing asks for a bare number).
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -42,6 +44,7 @@ from trl_curriculum.offline import save_folder
 LEVELS = {0: (2, 1), 1: (2, 2), 2: (3, 2), 3: (3, 3), 4: (4, 4)}
 # "4923 + 9208 = 14131." and the end-of-turn token are 19 tokens: the budget leaves the hardest level room
 COMPLETION_TOKENS = 24
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def _operand(rng, digits: int) -> int:
@@ -201,7 +204,23 @@ def _score(model_path, source: Path, out: Path, samples: int, max_new_tokens: in
         *("--num_samples", str(samples), "--max_new_tokens", str(max_new_tokens), "--batch_size", "8"),
         *("--seed", str(seed), "--device", device),
     ]
-    subprocess.run(command, check=True, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    run_tied(command, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+
+
+def run_tied(command: list[str], **options) -> None:
+    """``subprocess.run(command, check=True)`` with the child ended by the kernel when this process dies (Linux's
+    ``PR_SET_PDEATHSIG``; elsewhere a killed campaign leaves it running). Otherwise a copy killed while it scores a
+    column leaves its scorer writing into the folder that the next copy scores again."""
+    tie = None
+    if sys.platform.startswith("linux"):
+        prctl, parent_pid = ctypes.CDLL(None, use_errno=True).prctl, os.getpid()  # looked up before the fork
+
+        def tie() -> None:
+            prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+            if os.getppid() != parent_pid:  # the parent died before the request was in place
+                os._exit(1)
+
+    subprocess.run(command, check=True, preexec_fn=tie, **options)
 
 
 def _model_weights(model_path) -> str:

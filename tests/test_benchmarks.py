@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -317,6 +318,41 @@ def test_a_column_scored_by_other_bits_is_kept_only_if_it_scores_the_same_again(
     monkeypatch.setattr(sums, "_model_weights", lambda path: "old bits")  # the same bits: the scorer resumes it
     sums.pass_rate_column("warm", pool, committed, 4, 24, recheck_dir=recheck)
     assert calls == [committed / "scored"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the tie is Linux's PR_SET_PDEATHSIG")
+def test_a_scorer_started_by_the_campaign_ends_when_the_campaign_is_killed(tmp_path):
+    pid_file = tmp_path / "child.pid"
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; sys.path.insert(0, sys.argv[1]); from sums_task import run_tied; "
+            "run_tied(['sh', '-c', 'echo $$ > ' + sys.argv[2] + '; exec sleep 120'])",
+            str(ROOT / "benchmarks"),
+            str(pid_file),
+        ]
+    )
+    deadline = time.monotonic() + 120
+    while not (pid_file.exists() and pid_file.read_text().strip()):
+        assert parent.poll() is None and time.monotonic() < deadline, "the child never started"
+        time.sleep(0.1)
+    child = int(pid_file.read_text())
+    os.kill(child, 0)  # alive while its parent is
+    parent.kill()  # SIGKILL: the parent runs no clean-up of its own
+    parent.wait()
+    deadline = time.monotonic() + 30
+    while _alive(child):
+        assert time.monotonic() < deadline, f"the child {child} outlived its killed parent"
+        time.sleep(0.1)
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a process that has not ended (a zombie, ended but not yet reaped by init, has)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 def test_a_seed_resumes_only_from_a_model_that_starts_where_its_finished_runs_started():
