@@ -23,10 +23,8 @@ answer (free text is read as it comes; nothing asks for a bare number).
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -210,17 +208,21 @@ def _score(model_path, source: Path, out: Path, samples: int, max_new_tokens: in
 def run_tied(command: list[str], **options) -> None:
     """``subprocess.run(command, check=True)`` with the child ended by the kernel when this process dies (Linux's
     ``PR_SET_PDEATHSIG``; elsewhere a killed campaign leaves it running). Otherwise a copy killed while it scores a
-    column leaves its scorer writing into the folder that the next copy scores again."""
-    tie = None
+    column leaves its scorer writing into the folder that the next copy scores again. The request is made by a
+    small Python that then becomes the command (``exec``: the request survives it), not by a ``preexec_fn``, which
+    runs Python between fork and exec and can deadlock in a process with threads, as torch's."""
     if sys.platform.startswith("linux"):
-        prctl, parent_pid = ctypes.CDLL(None, use_errno=True).prctl, os.getpid()  # looked up before the fork
+        command = [sys.executable, "-c", _TIE, str(os.getpid()), *command]
+    subprocess.run(command, check=True, **options)
 
-        def tie() -> None:
-            prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-            if os.getppid() != parent_pid:  # the parent died before the request was in place
-                os._exit(1)
 
-    subprocess.run(command, check=True, preexec_fn=tie, **options)
+# argv: the parent's pid, then the command. The parent may have died before the request was in place: then exit.
+_TIE = (
+    "import ctypes, os, signal, sys; "
+    f"ctypes.CDLL(None, use_errno=True).prctl({PR_SET_PDEATHSIG}, signal.SIGTERM); "
+    "os.getppid() == int(sys.argv[1]) or sys.exit(1); "
+    "os.execvp(sys.argv[2], sys.argv[2:])"
+)
 
 
 def _model_weights(model_path) -> str:
