@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 from datasets import Dataset, load_dataset
+from tied_process import run_tied
 
 from trl_curriculum.arithmetic import last_integer, last_integer_reward
 from trl_curriculum.completions import completion_text
@@ -42,7 +42,6 @@ from trl_curriculum.offline import save_folder
 LEVELS = {0: (2, 1), 1: (2, 2), 2: (3, 2), 3: (3, 3), 4: (4, 4)}
 # "4923 + 9208 = 14131." and the end-of-turn token are 19 tokens: the budget leaves the hardest level room
 COMPLETION_TOKENS = 24
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def _operand(rng, digits: int) -> int:
@@ -203,26 +202,6 @@ def _score(model_path, source: Path, out: Path, samples: int, max_new_tokens: in
         *("--seed", str(seed), "--device", device),
     ]
     run_tied(command, env={**os.environ, "HF_HUB_OFFLINE": "1"})
-
-
-def run_tied(command: list[str], **options) -> None:
-    """``subprocess.run(command, check=True)`` with the child ended by the kernel when this process dies (Linux's
-    ``PR_SET_PDEATHSIG``; elsewhere a killed campaign leaves it running). Otherwise a copy killed while it scores a
-    column leaves its scorer writing into the folder that the next copy scores again. The request is made by a
-    small Python that then becomes the command (``exec``: the request survives it), not by a ``preexec_fn``, which
-    runs Python between fork and exec and can deadlock in a process with threads, as torch's."""
-    if sys.platform.startswith("linux"):
-        command = [sys.executable, "-c", _TIE, str(os.getpid()), *command]
-    subprocess.run(command, check=True, **options)
-
-
-# argv: the parent's pid, then the command. The parent may have died before the request was in place: then exit.
-_TIE = (
-    "import ctypes, os, signal, sys; "
-    f"ctypes.CDLL(None, use_errno=True).prctl({PR_SET_PDEATHSIG}, signal.SIGTERM); "
-    "os.getppid() == int(sys.argv[1]) or sys.exit(1); "
-    "os.execvp(sys.argv[2], sys.argv[2:])"
-)
 
 
 def _model_weights(model_path) -> str:

@@ -327,7 +327,7 @@ def test_a_scorer_started_by_the_campaign_ends_when_the_campaign_is_killed(tmp_p
         [
             sys.executable,
             "-c",
-            "import sys; sys.path.insert(0, sys.argv[1]); from sums_task import run_tied; "
+            "import sys; sys.path.insert(0, sys.argv[1]); from tied_process import run_tied; "
             "run_tied(['sh', '-c', 'echo $$ > ' + sys.argv[2] + '; exec sleep 120'])",
             str(ROOT / "benchmarks"),
             str(pid_file),
