@@ -127,19 +127,24 @@ class HeldOut(TrainerCallback):
         self.started = time.perf_counter()
         if not self.curve:
             self.curve.append({"step": 0, **self.score(model)})
+            self._report(state.max_steps)
             if self.on_start is not None:
                 self.on_start(self.curve[0])
 
     def on_step_end(self, args, state, control, model=None, **kwargs):
         if state.global_step % self.every == 0:
             self.curve.append({"step": state.global_step, **self.score(model)})
-            print(
-                f"    {self.label} step {state.global_step}/{state.max_steps}: held-out "
-                f"{self.curve[-1]['reward']:.3f} ({self.elapsed():.0f} s)",
-                flush=True,
-            )
+            self._report(state.max_steps)
             if self.progress is not None:  # before the trainer saves this step's checkpoint
                 self.progress.save(state.global_step, self.curve, self.elapsed())
+
+    def _report(self, max_steps: int) -> None:
+        """A progress line for the last scoring (step 0's too: a run starting afresh says so at once)."""
+        print(
+            f"    {self.label} step {self.curve[-1]['step']}/{max_steps}: held-out "
+            f"{self.curve[-1]['reward']:.3f} ({self.elapsed():.0f} s)",
+            flush=True,
+        )
 
 
 def _trainer_state(checkpoint: Path) -> dict | None:

@@ -170,10 +170,14 @@ def route_trial(tmp_path):
 
 
 @pytest.mark.parametrize("arm", ["thompson", "none"])
-def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch, arm):
+def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch, capsys, arm):
     # 120 prompts, 8 a step: 15 steps an epoch, so the kill after step 20 falls in the second epoch
     efficacy, args, setting, trial = route_trial(tmp_path)
     whole = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path / "whole")
+    printed = capsys.readouterr().out  # a run starting afresh says so at its step-0 scoring, then every scoring
+    assert [line.split(":")[0].strip() for line in printed.splitlines() if ": held-out " in line] == [
+        f"seed 0 {arm} step {step}/30" for step in (0, 10, 20, 30)
+    ]
     identity = {"job": {"setting": "balanced"}, "arm": arm, "seed": 0}
     folder = tmp_path / "runs" / f"{arm}-0"
 
@@ -189,7 +193,10 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     assert (folder / "progress-20.json").exists()
     progress = efficacy.RunProgress(folder, identity)
     assert progress.checkpoint == folder / "checkpoint-20" and [c["step"] for c in progress.curve] == [0, 10, 20]
+    capsys.readouterr()
     resumed = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, progress)
+    printed = capsys.readouterr().out  # a resumed run names its checkpoint and scores only the steps left
+    assert f"resuming from {folder / 'checkpoint-20'} (step 20)" in printed and "step 0/30" not in printed
     measured = ("curve", "groups", "frac_reward_zero_std_per_step", "tokens_generated", "train_reward")
     for key in measured:  # the held-out scores, every group's prompt and rewards, the trainer's own log
         assert resumed[key] == whole[key], key
