@@ -123,9 +123,10 @@ def summarise(results: list[dict], setting, target: float | None) -> tuple[str, 
             hits = sum(ok for _, ok in bounds)
             mean = statistics.mean(v for v, _ in bounds)
             reach_cell = f"{'>= ' if hits < len(bounds) else ''}{mean:,.0f} ({hits}/{len(bounds)} reached)"
-            ratio = completions_ratio(runs, by_arm[chosen["completions"]], target)
+            # no baseline finished yet (a report of the model-aware arms alone): nothing to divide by
+            ratio = completions_ratio(runs, by_arm[chosen["completions"]], target) if "completions" in chosen else None
             s["completions_ratio_to_reference"] = ratio
-            if arm == chosen["completions"]:
+            if arm == chosen.get("completions"):
                 ratio_cell = "1"
             elif ratio is not None:
                 ratio_cell = f"{ratio['bound']}{' ' if ratio['bound'] else ''}{ratio['ratio']:.2f}"
@@ -164,7 +165,9 @@ def summarise(results: list[dict], setting, target: float | None) -> tuple[str, 
             f"{s['scoring_completions']:,}" if s["scoring_completions"] else "-",
         ]
         rows.append(f"| {arm} | " + " | ".join(cells) + " |")
-    completions_ref, zero_ref = chosen.get("completions", "-"), chosen.get("zero_spread", "-")
+    # with no baseline finished yet the reference columns name none (every cell of theirs is "-" or "n/a")
+    area_ref = area_ref or "a baseline"
+    completions_ref, zero_ref = chosen.get("completions", "a baseline"), chosen.get("zero_spread", "a baseline")
     target_name = (
         f"completions to {target} (incl. scoring; mean over seeds, a run that never reached it at its budget)"
         if target is not None

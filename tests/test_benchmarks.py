@@ -260,6 +260,17 @@ def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completi
     assert verdict.endswith("Goal not met.")
 
 
+def test_a_report_without_a_finished_baseline_has_no_references_but_every_arm_s_figures():
+    report = pytest.importorskip("efficacy_report")
+    results = [efficacy_run("thompson", 0, [0.4, 0.5, 0.6, 0.6], scoring=100)]  # e.g. `--arms thompson` alone
+    table, summary = report.summarise(results, TwoBaselines, 0.5)
+    assert summary["references"] == {}
+    assert summary["arms"]["thompson"]["completions_to_target"] == [420]
+    assert summary["arms"]["thompson"]["completions_ratio_to_reference"] is None
+    assert "| thompson | 1 (0 paired) | 0.600 (1 seed) |" in table and "420 (1/1 reached) | - |" in table
+    assert "None" not in table and "area - a baseline (paired, 95% CI)" in table
+
+
 def test_the_goal_is_met_only_when_every_criterion_is_over_enough_seeds():
     report = pytest.importorskip("efficacy_report")
     results = []
