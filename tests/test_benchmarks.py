@@ -389,3 +389,33 @@ def test_a_real_model_bf16_job_is_refused_on_a_cpu_without_native_bfloat16(monke
     monkeypatch.setattr(sys, "argv", ["curriculum_efficacy.py", "--setting", "smollm2-warm"])
     with pytest.raises(SystemExit, match="no native bfloat16 kernels.*--no-bf16"):
         efficacy.main()  # before any model is loaded: the refusal comes first
+
+
+def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, monkeypatch):
+    """The reasoning-gym campaign's path (issue 26) end to end on a tiny model standing in for SmolLM2: a seed's
+    splits, one levelup run over chain_sum's levels, its held-out curve scored per level by the task's verifier."""
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    pytest.importorskip("reasoning_gym")
+    from factory import text_tokenizer
+
+    from trl_curriculum import pretrained
+    from trl_curriculum.offline import build_causal_lm, save_folder
+
+    tokenizer = text_tokenizer()
+    folder = save_folder(
+        tmp_path / "tiny", build_causal_lm(tokenizer, seed=0), tokenizer, files={"source.json": '{"source": "tiny"}'}
+    )
+    monkeypatch.setattr(pretrained, "real_model_path", lambda: folder)
+    args = argparse.Namespace(
+        pool_per_level=2, held_out_per_level=1, lr=None, steps=2, eval_every=1, prompts_per_step=2, generations=2,
+        device="cpu", bf16=False,
+    )  # fmt: skip
+    setting = efficacy.SETTINGS["reasoning-gym"]("reasoning-gym", args)
+    assert setting.job()["model"] == "tiny"
+    trial = setting.prepare(0, tmp_path)
+    assert len(trial["pool"]) == 8 and set(trial["pool"]["level"]) == {0, 1, 2, 3}  # 4 levels x 2 prompts
+    result = efficacy.run_arm("levelup", 0, setting, trial, args, tmp_path)
+    assert [point["step"] for point in result["curve"]] == [0, 1, 2]
+    assert all(f"level{level}_accuracy" in point for point in result["curve"] for level in range(4))
+    assert result["arm_config"]["curriculum"] == "levelup" and len(result["groups"]) == 2
+    assert all(0.0 <= point["reward"] <= 1.0 for point in result["curve"])
