@@ -62,14 +62,14 @@ os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
 import numpy as np  # noqa: E402
 import route_task  # noqa: E402
 import torch  # noqa: E402
-from efficacy_report import goal_report, level_table, pilot_report, plot, summarise  # noqa: E402
+from efficacy_report import goal_report, level_table, pilot_report, plot, repick_table, summarise  # noqa: E402
 from transformers import TrainerCallback  # noqa: E402
 from transformers.trainer_callback import PrinterCallback, ProgressCallback  # noqa: E402
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
 from trl_curriculum.files import append_line, cut_torn_tail, locked, write_atomic  # noqa: E402
 from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
-from trl_curriculum.trainer import CURRICULUM_SETTINGS  # noqa: E402
+from trl_curriculum.trainer import CURRICULUM_SETTINGS, update_delay_steps  # noqa: E402
 
 BASE_ARMS = {
     "none": {"curriculum": "none"},  # TRL's own sampler: a fresh permutation of the pool every epoch
@@ -623,6 +623,7 @@ def run_arm(
         "final_hard_reward": held.curve[-1]["hard_reward"],
         "area": route_task.auc(steps, rewards),
         "completions_per_step": per_step,
+        "update_delay_steps": update_delay_steps(config),  # a re-pick within it was drawn before its group was in
         "scoring_completions": trial["scoring_completions"] if uses_column else 0,
         "tokens_generated": float(sum(lengths) * per_step),
         "frac_reward_zero_std": float(np.mean(zero)) if zero else float("nan"),
@@ -952,6 +953,7 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
     )
     pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
     levels = level_table(results, setting.arms)
+    repicks = repick_table(results, setting.arms)
     goal = getattr(setting, "goal", None)
     verdict = goal_report(summary, setting.model_aware_arms, goal) if goal and target is not None else ""
     text = "\n".join(
@@ -959,6 +961,11 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
         + ([pilot, ""] if pilot else [])
         + ([f"## The goal: {goal['text']}", "", verdict, ""] if verdict else [])
         + (["## Held-out score by level (mean over seeds)", "", levels, ""] if levels else [])
+        + (
+            ["## Re-picks of a solved prompt, by cause (share of draws, mean over seeds)", "", repicks, ""]
+            if repicks
+            else []
+        )
     )
     write_atomic(stem_out.with_suffix(".md"), text)
     compact = [{k: v for k, v in r.items() if k != "groups"} for r in results]  # the groups stay in the runs file

@@ -258,6 +258,62 @@ def level_table(results: list[dict], arms: tuple[str, ...]) -> str:
     return "\n".join(lines)
 
 
+# Every run line written before lines recorded their curriculum's update delay ran with the trainer's default in
+# this benchmark's configuration (no dataloader workers, one accumulation step): 2 steps (``update_delay_steps``).
+RECORDED_BEFORE_DELAY_STEPS = 2
+
+
+def solved_repick_causes(groups: list[list[dict]], pending_steps: int, top: float = 1.0) -> dict:
+    """Why a run drew again a prompt whose previous group was all correct, from its recorded groups (one reward
+    call a step): each cause as a share of all draws, the causes summing to the share of solved re-picks.
+
+    - ``pending``: drawn again within ``pending_steps`` steps, before that group's rewards reached the curriculum;
+    - ``after_mixed``: later, and an earlier group of the prompt had spread or was all wrong (its belief still
+      holds that evidence);
+    - ``solved_only``: later, and every earlier group of the prompt was all correct;
+
+    and ``again``: the share of those re-picks whose group was all correct once more."""
+    history: dict[int, list[tuple[int, list[float]]]] = {}
+    causes = {"pending": 0, "after_mixed": 0, "solved_only": 0}
+    draws = again = 0
+    for step, call in enumerate(groups):
+        for group in call:
+            earlier = history.setdefault(group["row"], [])
+            if earlier and min(earlier[-1][1]) >= top:
+                if step - earlier[-1][0] <= pending_steps:
+                    causes["pending"] += 1
+                elif any(min(r) < top for _, r in earlier):
+                    causes["after_mixed"] += 1
+                else:
+                    causes["solved_only"] += 1
+                again += min(group["rewards"]) >= top
+            earlier.append((step, group["rewards"]))
+            draws += 1
+    repicks = sum(causes.values())
+    return {**{k: v / max(draws, 1) for k, v in causes.items()}, "again": again / repicks if repicks else None}
+
+
+def repick_table(results: list[dict], arms: tuple[str, ...]) -> str:
+    """``solved_repick_causes`` per arm, mean over its seeds (runs with recorded groups)."""
+    lines = [
+        "| arm | seeds | re-picks of a solved prompt | before its last group was in | after an earlier mixed or "
+        "wrong group | solved every time before | all correct again |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for arm in arms:
+        runs = [r for r in results if r["arm"] == arm and r.get("groups")]
+        if not runs:
+            continue
+        causes = [
+            solved_repick_causes(r["groups"], r.get("update_delay_steps", RECORDED_BEFORE_DELAY_STEPS)) for r in runs
+        ]
+        shares = [np.mean([c[k] for c in causes]) for k in ("pending", "after_mixed", "solved_only")]
+        again = [c["again"] for c in causes if c["again"] is not None]
+        cells = [f"{sum(shares):.2f}", *(f"{v:.2f}" for v in shares), f"{np.mean(again):.2f}" if again else "-"]
+        lines.append(f"| {arm} | {len(runs)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def plot(results: list[dict], arms: tuple[str, ...], metric: str, out_png: Path) -> None:
     """Mean held-out score (± sd over seeds) against completions generated, one line per arm."""
     fig, ax = plt.subplots(figsize=(7.5, 4.2))

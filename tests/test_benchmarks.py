@@ -260,6 +260,24 @@ def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completi
     assert verdict.endswith("Goal not met.")
 
 
+def test_solved_re_picks_are_split_by_cause_by_hand():
+    report = pytest.importorskip("efficacy_report")
+    solved, mixed, wrong = [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]
+    groups = [
+        [{"row": 0, "rewards": solved}, {"row": 1, "rewards": mixed}],
+        [{"row": 0, "rewards": solved}, {"row": 1, "rewards": solved}],  # row 0 again 1 step on: its group not in
+        [{"row": 2, "rewards": wrong}],
+        [],
+        [{"row": 0, "rewards": mixed}],  # 3 steps after its last (solved) group, solved every time before
+        [{"row": 1, "rewards": solved}],  # 4 steps after its last solved group, mixed at step 0
+    ]
+    causes = report.solved_repick_causes(groups, pending_steps=2)
+    assert causes == {"pending": 1 / 7, "after_mixed": 1 / 7, "solved_only": 1 / 7, "again": 2 / 3}
+    assert report.solved_repick_causes(groups, pending_steps=3)["pending"] == 2 / 7  # row 0 at step 4 too
+    table = report.repick_table([{"arm": "thompson", "groups": groups, "update_delay_steps": 2}], ("thompson",))
+    assert "| thompson | 1 | 0.43 | 0.14 | 0.14 | 0.14 | 0.67 |" in table
+
+
 def test_a_report_without_a_finished_baseline_has_no_references_but_every_arm_s_figures():
     report = pytest.importorskip("efficacy_report")
     results = [efficacy_run("thompson", 0, [0.4, 0.5, 0.6, 0.6], scoring=100)]  # e.g. `--arms thompson` alone
@@ -418,4 +436,6 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
     assert [point["step"] for point in result["curve"]] == [0, 1, 2]
     assert all(f"level{level}_accuracy" in point for point in result["curve"] for level in range(4))
     assert result["arm_config"]["curriculum"] == "levelup" and len(result["groups"]) == 2
+    # what the report assumes of the lines recorded before they held their delay (this benchmark's configuration)
+    assert result["update_delay_steps"] == pytest.importorskip("efficacy_report").RECORDED_BEFORE_DELAY_STEPS
     assert all(0.0 <= point["reward"] <= 1.0 for point in result["curve"])

@@ -641,6 +641,18 @@ def _with_released_list(config, args: tuple, kwargs: dict) -> tuple[tuple, dict,
     return args, kwargs, released
 
 
+def update_delay_steps(args) -> int:
+    """The steps between a chunk's draw and the first step whose draw sees its rewards (a training config's
+    ``curriculum_update_delay_steps``, or what its data loading prefetches): a prompt drawn again within them was
+    drawn before its last group's rewards reached the curriculum."""
+    if args.curriculum_update_delay_steps is not None:
+        return args.curriculum_update_delay_steps
+    workers = args.dataloader_num_workers
+    prefetch = (args.dataloader_prefetch_factor or 2) * workers if workers > 0 else 0
+    # accelerate's DataLoaderShard fetches one batch ahead of what the Trainer takes, workers add their queue
+    return 1 + math.ceil((1 + prefetch) / args.gradient_accumulation_steps)
+
+
 def read_column(dataset, column: str) -> list:
     """One column of a map-style dataset, or a ``ValueError`` listing the columns it does have."""
     names = getattr(dataset, "column_names", None)
@@ -730,12 +742,7 @@ class CurriculumTrainerMixin:
         )
 
     def _curriculum_delay(self) -> int:
-        if self.args.curriculum_update_delay_steps is not None:
-            return self.args.curriculum_update_delay_steps
-        workers = self.args.dataloader_num_workers
-        prefetch = (self.args.dataloader_prefetch_factor or 2) * workers if workers > 0 else 0
-        # accelerate's DataLoaderShard fetches one batch ahead of what the Trainer takes, workers add their queue
-        return 1 + math.ceil((1 + prefetch) / self.args.gradient_accumulation_steps)
+        return update_delay_steps(self.args)
 
     def _difficulty_deferred(self) -> bool:
         """True when a DifficultyCallback will score the training set at train begin."""
