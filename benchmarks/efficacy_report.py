@@ -267,7 +267,8 @@ def solved_repick_causes(groups: list[list[dict]], pending_steps: int, top: floa
     """Why a run drew again a prompt whose previous group was all correct, from its recorded groups (one reward
     call a step): each cause as a share of all draws, the causes summing to the share of solved re-picks.
 
-    - ``pending``: drawn again within ``pending_steps`` steps, before that group's rewards reached the curriculum;
+    - ``pending``: drawn again fewer than ``pending_steps`` steps later (the update delay: a draw at step t sees
+      the groups of steps <= t - delay), before that group's rewards reached the curriculum;
     - ``after_mixed``: later, and an earlier group of the prompt had spread or was all wrong (its belief still
       holds that evidence);
     - ``solved_only``: later, and every earlier group of the prompt was all correct;
@@ -280,7 +281,7 @@ def solved_repick_causes(groups: list[list[dict]], pending_steps: int, top: floa
         for group in call:
             earlier = history.setdefault(group["row"], [])
             if earlier and min(earlier[-1][1]) >= top:
-                if step - earlier[-1][0] <= pending_steps:
+                if step - earlier[-1][0] < pending_steps:
                     causes["pending"] += 1
                 elif any(min(r) < top for _, r in earlier):
                     causes["after_mixed"] += 1

@@ -273,7 +273,8 @@ def test_solved_re_picks_are_split_by_cause_by_hand():
     ]
     causes = report.solved_repick_causes(groups, pending_steps=2)
     assert causes == {"pending": 1 / 7, "after_mixed": 1 / 7, "solved_only": 1 / 7, "again": 2 / 3}
-    assert report.solved_repick_causes(groups, pending_steps=3)["pending"] == 2 / 7  # row 0 at step 4 too
+    assert report.solved_repick_causes(groups, pending_steps=3)["pending"] == 1 / 7  # step 4 sees step 1's group
+    assert report.solved_repick_causes(groups, pending_steps=4)["pending"] == 2 / 7  # it does not
     table = report.repick_table([{"arm": "thompson", "groups": groups, "update_delay_steps": 2}], ("thompson",))
     assert "| thompson | 1 | 0.43 | 0.14 | 0.14 | 0.14 | 0.67 |" in table
 
