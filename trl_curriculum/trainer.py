@@ -741,9 +741,6 @@ class CurriculumTrainerMixin:
             gradient_accumulation_steps=self.args.gradient_accumulation_steps,
         )
 
-    def _curriculum_delay(self) -> int:
-        return update_delay_steps(self.args)
-
     def _difficulty_deferred(self) -> bool:
         """True when a DifficultyCallback will score the training set at train begin."""
         return any(getattr(cb, "scores_missing_difficulty", False) for cb in self.callback_handler.callbacks)
@@ -803,7 +800,7 @@ class CurriculumTrainerMixin:
             # After a multi-process mid-epoch resume set_epoch is never called: derive the epoch instead.
             "epoch_source": lambda: layout.epoch_of_step(self.state.global_step),
             "difficulty_column": column or "difficulty",
-            "update_delay_steps": self._curriculum_delay(),
+            "update_delay_steps": update_delay_steps(self.args),
             "tracker": self.curriculum_tracker,
             "online_weight": args.curriculum_online_weight,
         }
