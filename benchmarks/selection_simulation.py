@@ -185,7 +185,8 @@ def arms(grid: bool) -> dict:
                 out[f"{kind} peers {peers}"] = (kind, True, {"peer_strength": peers})
             for bandwidth in (0.0, 0.1, 0.2):
                 out[f"{kind} bandwidth {bandwidth}"] = (kind, True, {"peer_bandwidth": bandwidth})
-            out[f"{kind} decay 0.8"] = (kind, True, {"decay": 0.8})
+            for decay in (1.0, 0.8, 0.25):  # 1: the default before 0.5
+                out[f"{kind} decay {decay}"] = (kind, True, {"decay": decay})
         for sharpness in (3.0, 12.0):
             out[f"learnability sharpness {sharpness}"] = ("learnability", True, {"sharpness": sharpness})
     return out

@@ -28,7 +28,7 @@ def sampler(cls, rows, difficulty=None, prompts=1, strength=2.0, **kwargs):
     distributions are what these tests check, against the belief they draw from."""
     names = ("half_life_steps", "column_half_life_steps", "peer_strength", "decay")
     settings = {key: kwargs.pop(key) for key in names if key in kwargs}
-    kept = {"half_life_steps": None, "column_half_life_steps": None, "peer_strength": 0.0}
+    kept = {"half_life_steps": None, "column_half_life_steps": None, "peer_strength": 0.0, "decay": 1.0}
     belief = PassRateBelief(rows, prior_strength=strength, **{**kept, **settings})
     layout = ChunkLayout(rows, prompts, 4, 1, 1)
     return cls(layout, difficulty, belief=belief, difficulty_scale="raw", total_steps=10**6, **kwargs)
@@ -161,6 +161,20 @@ def test_the_defaults_follow_a_moving_model_where_the_previous_rule_does_not():
         assert new["signal"].mean() > old["signal"].mean()
         assert new["zero_spread"].mean() < uniform["zero_spread"].mean()
         assert new["repicked_solved"].mean() < 0.6 * old["repicked_solved"].mean()
+
+
+def test_the_default_per_visit_decay_stops_old_groups_keeping_a_solved_prompt_learnable():
+    # with decay 1 (the earlier default) an earlier failed or split group keeps a prompt that is now solved
+    # looking learnable: more re-picks of prompts whose last group was all correct, and learnability selects worse
+    sim = pytest.importorskip("selection_simulation")
+    arms = {"learnability", "learnability decay 1.0", "thompson", "thompson decay 1.0"}
+    for answer_mode, column_samples in ((None, 4), (10.0, 8)):
+        scenario = lambda seed: sim.moving(seed, "small", column_samples, answer_mode=answer_mode)  # noqa: E731
+        results = sim.run(scenario, seeds=4, grid=True, only=arms)
+        assert results["learnability"]["signal"].mean() > results["learnability decay 1.0"]["signal"].mean()
+        for kind in ("learnability", "thompson"):
+            new, old = results[kind]["repicked_solved"].mean(), results[f"{kind} decay 1.0"]["repicked_solved"].mean()
+            assert new < 0.8 * old
 
 
 @pytest.mark.parametrize("curriculum", ["learnability", "thompson"])

@@ -13,8 +13,10 @@ of a prompt observed since go on fading, already below ``2^-HORIZON_HALF_LIVES``
   model goes stale within the first steps, when the model learns how to answer at all (measured:
   ``benchmarks/selection_simulation.py``), while what training observes stays informative much longer. No
   column, or a flat one (it tells prompts apart by nothing), adds no pseudo-observations.
-- **the prompt's own groups**, ``W_i`` successes and ``L_i`` failures, each faded by its age (and, optionally,
-  multiplied by ``decay`` each time the prompt is observed again: MoPPS's per-visit forgetting);
+- **the prompt's own groups**, ``W_i`` successes and ``L_i`` failures, each faded by its age and multiplied by
+  ``decay`` each time the prompt is observed again (MoPPS's per-visit forgetting): its newest group outweighs
+  the older ones, which the moving model has made stale (without it, an earlier failed or split group keeps a
+  prompt that is now solved looking learnable for most of a half-life);
 - **its peers**, the base ``Beta(a_i, b_i)``: the other prompts of its column level (plus the neighbouring levels,
   weighted by a Gaussian kernel of width ``peer_bandwidth`` on the column's axis; without a column every prompt
   is every other's peer) as a hierarchical prior ``Beta(k mu, k (1 - mu))``: ``mu`` their faded pass rate,
@@ -163,7 +165,7 @@ class PassRateBelief(StepKeyedLog):
             counts half (> 0); `None`: what training observes never fades with the steps.
         column_half_life_steps (`float` or `None`, defaults to `8.0`): The same for the column's
             pseudo-observations, from step 0 (> 0); `None`: the column never fades.
-        decay (`float`, defaults to `1.0`): Weight of a prompt's earlier evidence each time it is observed again,
+        decay (`float`, defaults to `0.5`): Weight of a prompt's earlier evidence each time it is observed again,
             in (0, 1] (1: none beyond the fading in steps).
         peer_strength (`float`, defaults to `8.0`): The most observations a prompt's peers are worth in its
             belief (>= 0; 0: no pooling, Jeffreys' prior as the base).
@@ -192,7 +194,7 @@ class PassRateBelief(StepKeyedLog):
         prior_strength: float = 2.0,
         half_life_steps: float | None = 64.0,
         column_half_life_steps: float | None = 8.0,
-        decay: float = 1.0,
+        decay: float = 0.5,
         peer_strength: float = 8.0,
         peer_bandwidth: float = 0.05,
         success_threshold: float | None = None,

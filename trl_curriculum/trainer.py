@@ -195,9 +195,11 @@ class CurriculumArguments:
             0: a column scored on the starting model goes stale within the first steps, when the model learns how
             to answer at all, so it fades faster than what training observes (measured:
             `benchmarks/selection_simulation.py`). `None`: the column never fades.
-        curriculum_posterior_decay (`float`, *optional*, defaults to `1.0`):
+        curriculum_posterior_decay (`float`, *optional*, defaults to `0.5`):
             Learnability/Thompson: a prompt's earlier outcomes are also multiplied by this each time it is
-            observed again (MoPPS's per-visit forgetting), in (0, 1]; 1: only the fading in steps.
+            observed again (MoPPS's per-visit forgetting), in (0, 1]; 1: only the fading in steps. 0.5 selected better
+            than 1 (the earlier default) in every simulated pool where the model moves, and halved the re-picks
+            of prompts whose last group was all correct (`benchmarks/selection_simulation.py`).
         curriculum_peer_strength (`float` or `None`, *optional*, defaults to `None`):
             Learnability/Thompson: the most observations a prompt's peers (the other prompts of its column level
             and, by `curriculum_peer_bandwidth`, the neighbouring levels; every prompt without a column) are worth
@@ -338,7 +340,7 @@ class CurriculumArguments:
         },
     )
     curriculum_posterior_decay: float = field(
-        default=1.0,
+        default=0.5,
         metadata={"help": "Learnability/Thompson: weight of a prompt's earlier outcomes when it is observed again."},
     )
     curriculum_peer_strength: float | None = field(
