@@ -20,7 +20,9 @@ Settings (``--setting``):
 - ``smollm2-warm``: addition asked in words of SmolLM2-135M-Instruct (``sums_task.py``), per seed its own pool
   (2+1 to 4+4 digits), held-out set, format warm start and pass-rate column scored on the warm-started model
   (``trl-curriculum score --method pass-rate``); TRL's own sampler (``none``) and ``uniform`` as the baselines.
-  ``--pilot`` runs the baselines only and reports the seed count their spread calls for.
+  Its four first model-aware arms keep the belief's per-visit decay at 1, the default when the campaign began;
+  the ``-decay-0.5`` arms run today's default. ``--pilot`` runs the baselines only and reports the seed count
+  their spread calls for.
 
     python benchmarks/curriculum_efficacy.py --setting skewed --steps 200          # 6 arms x 5 seeds: ~25 min
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --pilot        # 2 arms x 3 seeds: ~2.5 h
@@ -83,6 +85,9 @@ BASE_ARMS = {
     # the model-aware arms with no difficulty column: what training observes, pooled over the whole pool
     "learnability-no-column": {"curriculum": "learnability", "difficulty_column": None},
     "thompson-no-column": {"curriculum": "thompson", "difficulty_column": None},
+    # the per-visit decay the trainer's defaults now carry, named, for a campaign begun before they did
+    "learnability-decay-0.5": {"curriculum": "learnability", "curriculum_posterior_decay": 0.5},
+    "thompson-decay-0.5": {"curriculum": "thompson", "curriculum_posterior_decay": 0.5},
 }
 # The fields a run's curriculum is made of: an arm is its overrides on top of these fields' defaults.
 CURRICULUM_FIELDS = [
@@ -353,10 +358,23 @@ class WarmSumsSetting:
     """Addition on SmolLM2-135M-Instruct after a format warm start (``sums_task.py``): everything drawn per seed."""
 
     stem_suffix = {"smollm2-warm": "_smollm2_warm"}
-    arms = ("none", "uniform", "gaussian", "learnability", "learnability-no-column", "thompson", "thompson-no-column")
+    arms = (
+        "none",
+        "uniform",
+        "gaussian",
+        "learnability",
+        "learnability-no-column",
+        "thompson",
+        "thompson-no-column",
+        "learnability-decay-0.5",
+        "thompson-decay-0.5",
+    )
     pilot_arms = ("none", "uniform")
     baselines = ("uniform", "none")
-    model_aware_arms = ("learnability", "learnability-no-column", "thompson", "thompson-no-column")
+    model_aware_arms = arms[3:]
+    # the campaign began when the belief's per-visit decay defaulted to 1 (off): its first four model-aware arms
+    # keep that, so that their seeds stay paired; the -decay-0.5 arms run today's default
+    campaign_decay_arms = ("learnability", "learnability-no-column", "thompson", "thompson-no-column")
     goal = {  # issue 25's, for a model-aware arm
         "text": "a model-aware arm reaches the target with <= 0.7x the total completions of the better baseline, "
         "its paired area gain's 95% interval above zero and >= 10 points fewer zero-spread groups, over >= 5 seeds",
@@ -380,7 +398,10 @@ class WarmSumsSetting:
         self.cache = Path(args.cache) / "smollm2_warm"
 
     def arm_overrides(self, arm: str) -> dict:
-        return dict(BASE_ARMS[arm])  # the column is tagged as a pass rate: raw scale, its samples' worth
+        config = dict(BASE_ARMS[arm])  # the column is tagged as a pass rate: raw scale, its samples' worth
+        if arm in self.campaign_decay_arms:
+            config["curriculum_posterior_decay"] = 1.0
+        return config
 
     def training_config(self) -> dict:
         return {"max_completion_length": self.task.COMPLETION_TOKENS, "learning_rate": self.args.lr or 1e-5}

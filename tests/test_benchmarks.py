@@ -440,3 +440,21 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
     # what the report assumes of the lines recorded before they held their delay (this benchmark's configuration)
     assert result["update_delay_steps"] == pytest.importorskip("efficacy_report").RECORDED_BEFORE_DELAY_STEPS
     assert all(0.0 <= point["reward"] <= 1.0 for point in result["curve"])
+
+
+@pytest.mark.parametrize("stem", ["curriculum_efficacy_smollm2_warm", "curriculum_efficacy_smollm2_warm_fp32"])
+def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
+    """A changed default must not silently unpair a campaign across sessions: every finished run's recorded arm is
+    the arm the setting builds today (the model-aware arms begun with per-visit decay 1 keep it)."""
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    path = ROOT / "benchmarks" / "results" / f"{stem}.runs.jsonl"
+    job = json.loads(path.read_text().splitlines()[0])["job"]
+    setting = object.__new__(efficacy.WarmSumsSetting)  # its arms need no model
+
+    def arm_config(arm):
+        return efficacy.resolved_arm(setting.arm_overrides(arm))
+
+    runs = efficacy.finished_runs(path, job, arm_config, read_only=True)
+    assert {"learnability", "thompson"} <= {run["arm"] for run in runs}
+    assert arm_config("learnability")["curriculum_posterior_decay"] == 1.0
+    assert arm_config("learnability-decay-0.5")["curriculum_posterior_decay"] == 0.5
