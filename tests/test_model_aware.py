@@ -2,6 +2,7 @@
 row; the rows with evidence plus the belief's groups), what they select when the model moves (the simulation), and
 real GRPO runs that resume exactly and agree across ranks."""
 
+import functools
 import json
 import math
 import os
@@ -169,7 +170,7 @@ def test_the_default_per_visit_decay_stops_old_groups_keeping_a_solved_prompt_le
     sim = pytest.importorskip("selection_simulation")
     arms = {"learnability", "learnability decay 1.0", "thompson", "thompson decay 1.0"}
     for answer_mode, column_samples in ((None, 4), (10.0, 8)):
-        scenario = lambda seed: sim.moving(seed, "small", column_samples, answer_mode=answer_mode)  # noqa: E731
+        scenario = functools.partial(sim.moving, size="small", column_samples=column_samples, answer_mode=answer_mode)
         results = sim.run(scenario, seeds=4, grid=True, only=arms)
         assert results["learnability"]["signal"].mean() > results["learnability decay 1.0"]["signal"].mean()
         for kind in ("learnability", "thompson"):
