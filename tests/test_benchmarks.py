@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -458,3 +459,12 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
     assert {"learnability", "thompson"} <= {run["arm"] for run in runs}
     assert arm_config("learnability")["curriculum_posterior_decay"] == 1.0
     assert arm_config("learnability-decay-0.5")["curriculum_posterior_decay"] == 0.5
+    # a run records peer strength None, which the trainer resolves per curriculum: the committed runs ran with
+    # thompson 8 and learnability 0, so a change there must pin the campaign's arms as the decay is pinned
+    from trl_curriculum.trainer import belief_settings
+
+    for run in runs:
+        if run["arm_config"]["curriculum"] in ("learnability", "thompson"):
+            fields = SimpleNamespace(**{**efficacy.CURRICULUM_DEFAULTS, **arm_config(run["arm"])})
+            now = belief_settings(fields, run["arm_config"]["curriculum"])
+            assert now["peer_strength"] == {"thompson": 8.0, "learnability": 0.0}[run["arm_config"]["curriculum"]]
