@@ -371,7 +371,7 @@ class WarmSumsSetting:
     )
     pilot_arms = ("none", "uniform")
     baselines = ("uniform", "none")
-    model_aware_arms = arms[3:]
+    model_aware_arms = tuple(a for a in arms if BASE_ARMS[a]["curriculum"] in ("learnability", "thompson"))
     # the campaign began when the belief's per-visit decay defaulted to 1 (off): its first four model-aware arms
     # keep that, so that their seeds stay paired; the -decay-0.5 arms run today's default
     campaign_decay_arms = ("learnability", "learnability-no-column", "thompson", "thompson-no-column")
