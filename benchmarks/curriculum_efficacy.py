@@ -20,9 +20,9 @@ Settings (``--setting``):
 - ``smollm2-warm``: addition asked in words of SmolLM2-135M-Instruct (``sums_task.py``), per seed its own pool
   (2+1 to 4+4 digits), held-out set, format warm start and pass-rate column scored on the warm-started model
   (``trl-curriculum score --method pass-rate``); TRL's own sampler (``none``) and ``uniform`` as the baselines.
-  Its four first model-aware arms keep the belief's per-visit decay at 1, the default when the campaign began;
-  the ``-decay-0.5`` arms run today's default. ``--pilot`` runs the baselines only and reports the seed count
-  their spread calls for.
+  Its four first model-aware arms keep the belief's per-visit decay at 1, the default when the campaign began,
+  and run once every seed of the other arms has run; the ``-decay-0.5`` arms, with and without the column, run
+  today's default. ``--pilot`` runs the baselines only and reports the seed count their spread calls for.
 
     python benchmarks/curriculum_efficacy.py --setting skewed --steps 200          # 6 arms x 5 seeds: ~25 min
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --pilot        # 2 arms x 3 seeds: ~2.5 h
@@ -88,6 +88,16 @@ BASE_ARMS = {
     # the per-visit decay the trainer's defaults now carry, named, for a campaign begun before they did
     "learnability-decay-0.5": {"curriculum": "learnability", "curriculum_posterior_decay": 0.5},
     "thompson-decay-0.5": {"curriculum": "thompson", "curriculum_posterior_decay": 0.5},
+    "learnability-no-column-decay-0.5": {
+        "curriculum": "learnability",
+        "difficulty_column": None,
+        "curriculum_posterior_decay": 0.5,
+    },
+    "thompson-no-column-decay-0.5": {
+        "curriculum": "thompson",
+        "difficulty_column": None,
+        "curriculum_posterior_decay": 0.5,
+    },
 }
 # The fields a run's curriculum is made of: an arm is its overrides on top of these fields' defaults.
 CURRICULUM_FIELDS = [
@@ -368,13 +378,17 @@ class WarmSumsSetting:
         "thompson-no-column",
         "learnability-decay-0.5",
         "thompson-decay-0.5",
+        "learnability-no-column-decay-0.5",
+        "thompson-no-column-decay-0.5",
     )
     pilot_arms = ("none", "uniform")
     baselines = ("uniform", "none")
     model_aware_arms = tuple(a for a in arms if BASE_ARMS[a]["curriculum"] in ("learnability", "thompson"))
     # the campaign began when the belief's per-visit decay defaulted to 1 (off): its first four model-aware arms
-    # keep that, so that their seeds stay paired; the -decay-0.5 arms run today's default
+    # keep that, so that their seeds stay paired; the -decay-0.5 arms run today's default. The decay-1 arms are
+    # the earlier rule, run once every seed of the others has run (the issue's "if the budget allows")
     campaign_decay_arms = ("learnability", "learnability-no-column", "thompson", "thompson-no-column")
+    deferred_arms = campaign_decay_arms
     goal = {  # issue 25's, for a model-aware arm
         "text": "a model-aware arm reaches the target with <= 0.7x the total completions of the better baseline, "
         "its paired area gain's 95% interval above zero and >= 10 points fewer zero-spread groups, over >= 5 seeds",
@@ -746,6 +760,15 @@ def holds(runs: list[dict], arm: str, seed: int) -> bool:
     return any(r["arm"] == arm and r["seed"] == seed for r in runs)
 
 
+def run_order(
+    arms: Sequence[str], deferred: Sequence[str], seeds: int, done: set[tuple[str, int]]
+) -> list[tuple[int, str]]:
+    """The (seed, arm) runs left to train: seed by seed, every arm of ``arms`` not in ``deferred`` first, then
+    seed by seed the deferred ones, so a campaign cut short has its main arms over the most seeds."""
+    tiers = ([a for a in arms if a not in deferred], [a for a in arms if a in deferred])
+    return [(s, a) for tier in tiers for s in range(seeds) for a in tier if (a, s) not in done]
+
+
 def claimed_runs(
     order: Sequence[tuple[int, str]], lock_folder: Path | None, finished: Callable[[], list[dict]]
 ) -> Iterator[tuple[str, int, list[dict]]]:
@@ -932,9 +955,10 @@ def main():
     for arm, seed in () if args.report else done:
         shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
-    order = [] if args.report else [(s, a) for s in range(args.seeds) for a in setting.arms if (a, s) not in done]
+    order = [] if args.report else run_order(setting.arms, getattr(setting, "deferred_arms", ()), args.seeds, done)
     with tempfile.TemporaryDirectory() as workdir:
-        trial_seed, trial = None, None  # the seed being trained (a copy moves through the seeds in order)
+        trial_seed, trial = None, None  # the seed being trained (a copy moves through the seeds in order, twice
+        # when the setting defers arms)
         for arm, seed, results in claimed_runs(order, None if args.quick else lock_folder, finished):
             if seed != trial_seed:
                 trial_seed, trial = seed, setting.prepare(seed, Path(workdir))

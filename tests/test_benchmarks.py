@@ -468,3 +468,25 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
             fields = SimpleNamespace(**{**efficacy.CURRICULUM_DEFAULTS, **arm_config(run["arm"])})
             now = belief_settings(fields, run["arm_config"]["curriculum"])
             assert now["peer_strength"] == {"thompson": 8.0, "learnability": 0.0}[run["arm_config"]["curriculum"]]
+
+
+def test_a_campaign_trains_its_deferred_arms_only_after_every_seed_of_the_others():
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    order = efficacy.run_order(("none", "old", "new"), ("old",), 2, {("new", 0)})
+    assert order == [(0, "none"), (1, "none"), (1, "new"), (0, "old"), (1, "old")]
+    assert efficacy.run_order(("none", "new"), (), 2, set()) == [(0, "none"), (0, "new"), (1, "none"), (1, "new")]
+
+
+def test_the_real_model_campaign_s_main_arms_are_today_s_model_aware_curricula_with_and_without_the_column():
+    """What a user gets by default is what the campaign measures first: its arms not deferred run the trainer's
+    defaults (the decay-1 arms it began with wait for the budget)."""
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    setting = object.__new__(efficacy.WarmSumsSetting)
+    main_arms = [a for a in setting.model_aware_arms if a not in setting.deferred_arms]
+    configs = [efficacy.resolved_arm(setting.arm_overrides(a)) for a in main_arms]
+    default_decay = efficacy.CURRICULUM_DEFAULTS["curriculum_posterior_decay"]
+    assert all(c["curriculum_posterior_decay"] == default_decay for c in configs)
+    assert {(c["curriculum"], c["difficulty_column"]) for c in configs} == {
+        (curriculum, column) for curriculum in ("learnability", "thompson") for column in ("difficulty", None)
+    }
+    assert set(setting.deferred_arms) <= set(setting.arms)
