@@ -57,6 +57,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import nullcontext
 from pathlib import Path
+from types import SimpleNamespace
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
@@ -71,7 +72,12 @@ from transformers.trainer_callback import PrinterCallback, ProgressCallback  # n
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
 from trl_curriculum.files import append_line, cut_torn_tail, locked, write_atomic  # noqa: E402
 from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
-from trl_curriculum.trainer import CURRICULUM_SETTINGS, update_delay_steps  # noqa: E402
+from trl_curriculum.trainer import (  # noqa: E402
+    CURRICULUM_SETTINGS,
+    MODEL_AWARE,
+    belief_settings,
+    update_delay_steps,
+)
 
 BASE_ARMS = {
     "none": {"curriculum": "none"},  # TRL's own sampler: a fresh permutation of the pool every epoch
@@ -120,6 +126,16 @@ def resolved_arm(overrides: dict) -> dict:
     config = {**CURRICULUM_DEFAULTS, **overrides}
     read = set(CURRICULUM_SETTINGS[config["curriculum"]])
     return json.loads(json.dumps({k: v for k, v in config.items() if k == "curriculum" or k in read}))
+
+
+def resolved_belief(arm_config: dict) -> dict | None:
+    """The belief settings the trainer resolves for a model-aware arm (``belief_settings``: a setting left None,
+    e.g. the peers' strength, becomes its curriculum's default), as JSON stores them; None for other arms. A run
+    records them, so a changed per-curriculum default is refused on resume like a changed setting."""
+    config = {**CURRICULUM_DEFAULTS, **arm_config}
+    if config["curriculum"] not in MODEL_AWARE:
+        return None
+    return json.loads(json.dumps(belief_settings(SimpleNamespace(**config), config["curriculum"])))
 
 
 class HeldOut(TrainerCallback):
@@ -649,6 +665,7 @@ def run_arm(
     return {
         "arm": arm,
         "arm_config": resolved_arm(overrides),
+        "belief": resolved_belief(overrides),
         "seed": seed,
         "device": args.device,
         "threads": torch.get_num_threads(),  # what the seconds depend on (benchmarks/parallel_runs.py)
@@ -751,6 +768,18 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
             raise SystemExit(
                 f"{path} holds arm {run['arm']!r} (seed {run['seed']}) run with {run.get('arm_config')}, but "
                 f"the arm is now {now}. Use another --out, or delete its lines to run it again."
+            )
+        # the belief a model-aware run resolved (lines older than this record recorded none: the committed
+        # campaigns' are pinned by a test)
+        then = run.get("belief")
+        belief = resolved_belief(now) or {} if now is not None and isinstance(then, dict) else then
+        if belief != then:
+            changed = sorted(k for k in set(then) | set(belief) if then.get(k) != belief.get(k))
+            raise SystemExit(
+                f"{path} holds arm {run['arm']!r} (seed {run['seed']}) run with belief settings "
+                f"{ {k: then.get(k) for k in changed} }, which the arm resolves to "
+                f"{ {k: belief.get(k) for k in changed} } now. Use another --out, or delete its lines to run it "
+                "again."
             )
     return runs
 

@@ -490,3 +490,22 @@ def test_the_real_model_campaign_s_main_arms_are_today_s_model_aware_curricula_w
         (curriculum, column) for curriculum in ("learnability", "thompson") for column in ("difficulty", None)
     }
     assert set(setting.deferred_arms) <= set(setting.arms)
+
+
+def test_a_run_s_resolved_belief_settings_are_checked_on_resume(tmp_path, monkeypatch):
+    """A setting the trainer resolves per curriculum (peer strength None) is recorded as it resolved: a changed
+    per-curriculum default refuses the runs file, though the arm's own settings are unchanged."""
+    efficacy = pytest.importorskip("curriculum_efficacy")
+    path, job = tmp_path / "runs.jsonl", {"setting": "smollm2-warm"}
+    arms = {"thompson": {"curriculum": "thompson"}, "none": {"curriculum": "none"}}
+    efficacy.finished_runs(path, job, arms.get)
+    with open(path, "a") as f:
+        for arm in arms:
+            line = {"arm": arm, "arm_config": arms[arm], "belief": efficacy.resolved_belief(arms[arm]), "seed": 0}
+            f.write(json.dumps(line) + "\n")
+    assert efficacy.resolved_belief(arms["thompson"])["peer_strength"] == 8.0
+    assert efficacy.resolved_belief(arms["none"]) is None
+    assert len(efficacy.finished_runs(path, job, arms.get)) == 2
+    monkeypatch.setitem(efficacy.belief_settings.__globals__["PEER_STRENGTH_DEFAULTS"], "thompson", 4.0)
+    with pytest.raises(SystemExit, match="'thompson' \\(seed 0\\) run with belief settings \\{'peer_strength': 8.0"):
+        efficacy.finished_runs(path, job, arms.get)
