@@ -185,3 +185,56 @@ def test_a_task_named_twice_is_refused_not_merged():
     specs = [TaskLevels.parse("chain_sum:num_digits=0-1"), TaskLevels.parse("chain_sum:num_terms=0-1")]
     with pytest.raises(ValueError, match=r"Task\(s\) \['chain_sum'\] named more than once"):
         build_splits(specs, 2, 1)
+
+
+@pytest.mark.parametrize("spec", ["mini_sudoku:empty=0-0", "futoshiki:board_size=0-0", "rotate_matrix:n=0-0"])
+def test_an_answer_spanning_lines_is_read_whole(spec):
+    """A grid's answer is its rows: the completion's last lines, as many as the oracle's (blank ones included)."""
+    pool, _ = build_splits([TaskLevels.parse(spec)], per_level=2, held_out_per_level=0)
+    assert all("\n" in a for a in pool["answer"]) and set(pool["answer_kind"]) == {"line"}
+    columns = {k: pool[k] for k in pool.column_names if k != "prompt"}
+    worked = [f"Let me think.\nThe grid is:\n\n{a}\n\n" for a in pool["answer"]]
+    assert reasoning_gym_reward(worked, **columns) == [1.0, 1.0]
+    first_row_only = [a.splitlines()[0] for a in pool["answer"]]
+    assert max(reasoning_gym_reward(first_row_only, **columns)) < 1.0
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("time_intervals:max_time_difference_seconds=0-0", "values JSON cannot store"),  # dates
+        ("word_sorting:num_words=0-0", "could not make task 'word_sorting'"),  # an enum read back as a string
+    ],
+)
+def test_a_task_whose_settings_cannot_be_stored_is_refused_naming_it(spec, message):
+    with pytest.raises(ValueError, match=message):
+        build_splits([TaskLevels.parse(spec)], 1, 1)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"task": ["chain_sum"]}, "column 'task' has 1 values for 4 completions"),
+        ({"task": "chain_sum"}, "column 'task' must hold one value per completion"),
+        ({"source_index": [10**6] * 4}, "column 'source_index', row 0: expected an index below"),
+        ({"answer_kind": ["line", "bogus", "line", "line"]}, "column 'answer_kind', row 1"),
+        ({"source_seed": [None] * 4}, "column 'source_seed', row 0: expected an integer"),
+        ({"source_config": ["{not json"] * 4}, "column 'source_config', row 0"),
+        ({"task": None}, "columns .* \\['task'\\] missing"),
+    ],
+)
+def test_a_malformed_source_column_is_refused_naming_column_and_row(bad, message):
+    pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-0")], per_level=4, held_out_per_level=0)
+    columns = {k: pool[k] for k in pool.column_names if k != "prompt"}
+    with pytest.raises(ValueError, match=message):
+        reasoning_gym_reward(["1"] * 4, **{**columns, **bad})
+
+
+def test_a_group_s_completions_regenerate_their_entry_once():
+    from trl_curriculum.reasoning_gym_tasks import _entry
+
+    pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-0")], per_level=1, held_out_per_level=0)
+    group = {k: list(pool[k]) * 8 for k in pool.column_names if k != "prompt"}
+    _entry.cache_clear()
+    assert reasoning_gym_reward([pool["answer"][0]] * 8, **group) == [1.0] * 8
+    assert _entry.cache_info().misses == 1

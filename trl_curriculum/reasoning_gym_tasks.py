@@ -23,8 +23,10 @@ are not ranked against each other (a task's hardest level is as hard as another'
 **Rewards** (``reasoning_gym_reward``): the answer is read from the completion, then scored by the task's own
 ``score_answer``. How it is read depends on the row's ``answer_kind``: ``tag`` (the prompt asked for
 ``<answer>...</answer>``: the last such block), ``number`` (the oracle answer is a number: the last number in the
-completion, commas and a sign allowed) or ``line`` (the last non-empty line). Model output is data: reading it is
-linear-time and never raises (an unreadable answer scores 0).
+completion, commas and a sign allowed) or ``line`` (the completion's last lines, as many as the oracle answer
+spans: one for most tasks, a grid's rows for a grid). Model output is data: reading it is linear-time and never raises
+(an unreadable answer scores 0). The dataset's columns are not: a missing, misaligned or malformed source column
+is refused naming the column and row. Each entry is regenerated once and reused by its group's completions.
 """
 
 from __future__ import annotations
@@ -35,10 +37,13 @@ import re
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
+from numbers import Integral
 
 from .completions import completion_text
 
 ANSWER_INSTRUCTION = "Give your final answer inside <answer></answer> tags."
+ANSWER_KINDS = ("tag", "number", "line")
+SOURCE_COLUMNS = ("task", "answer_kind", "source_config", "source_seed", "source_index", "source_size")
 _NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?")
 _LEVEL_SPEC = re.compile(r"^(\w+)=(\d+)-(\d+)$")
 
@@ -143,6 +148,34 @@ def _generator(task: str, config_json: str, seed: int, size: int):
     return create_dataset(task, seed=seed, size=size, **json.loads(config_json))
 
 
+@lru_cache(maxsize=4096)  # a group's completions share their prompt's entry; some tasks take seconds to make one
+def _entry(task: str, config_json: str, seed: int, size: int, index: int) -> dict:
+    """Entry ``index`` of the task's dataset from its stored settings, or a ValueError naming the task and settings
+    when reasoning-gym cannot make it from them (settings that do not survive JSON, a level its generator
+    refuses)."""
+    try:
+        return _generator(task, config_json, seed, size)[index]
+    except Exception as error:  # noqa: BLE001 - reasoning-gym's own failure, named with what was asked of it
+        raise ValueError(
+            f"reasoning-gym could not make task {task!r}'s problem {index} (seed {seed}) from the settings this "
+            f"adapter stores for it, {config_json[:300]}: {type(error).__name__}: {error}. The task or this level "
+            "of it cannot be used here."
+        ) from error
+
+
+def _stored(task: str, level: int, settings: dict) -> str:
+    """A level's generator settings as the rows store them (JSON), or a ValueError naming what JSON cannot hold."""
+    try:
+        return json.dumps(settings, sort_keys=True)
+    except TypeError as error:
+        plain = str | int | float | bool | list | dict | None
+        kinds = sorted({type(v).__name__ for v in settings.values() if not isinstance(v, plain)})
+        raise ValueError(
+            f"Task {task!r} level {level}: its generator settings hold values JSON cannot store ({kinds}: "
+            f"{error}); the rows regenerate each problem from stored settings, so this task cannot be used here."
+        ) from error
+
+
 def answer_kind(answer: str, answer_format: str) -> str:
     """How a row's answer is read from a completion: ``tag`` when the prompt asks for an answer block, else
     ``number`` when the oracle answer is one, else ``line``."""
@@ -173,12 +206,11 @@ def build_splits(
     for spec in tasks:
         last = max(spec.count - 1, 1)
         for level in range(spec.count):
-            config = json.dumps(spec.config(level), sort_keys=True)
+            config = _stored(spec.task, level, spec.config(level))
             held_questions: set[str] = set()
             for split, wanted in (("held_out", held_out_per_level), ("pool", per_level)):
                 source_seed = _stream_seed(seed, spec.task, level, split)
                 made, index, size, seen = [], 0, max(4 * wanted, 16), set(held_questions)
-                generator = _generator(spec.task, config, source_seed, size)
                 while len(made) < wanted:
                     if index >= size:  # a level with few distinct problems: ask for more of the same stream
                         size *= 4
@@ -187,8 +219,7 @@ def build_splits(
                                 f"Task {spec.task!r} level {level} has fewer than {wanted} distinct problems apart "
                                 "from the held-out set: lower per_level or held_out_per_level."
                             )
-                        generator = _generator(spec.task, config, source_seed, size)
-                    entry = generator[index]
+                    entry = _entry(spec.task, config, source_seed, size, index)
                     question = entry["question"]
                     if question in seen:  # a held-out question, or a repeat within the split
                         index += 1
@@ -225,9 +256,10 @@ def build_splits(
     return Dataset.from_list(splits["pool"]), Dataset.from_list(splits["held_out"])
 
 
-def read_answer(text: str, kind: str) -> str | None:
-    """The answer a completion gives, read as ``kind`` says (``tag``, ``number`` or ``line``); None when it gives
-    none. Linear-time, never raises."""
+def read_answer(text: str, kind: str, lines: int = 1) -> str | None:
+    """The answer a completion gives, read as ``kind`` says (``tag``, ``number``, or ``line``: its last ``lines``
+    lines once trailing blank lines are cut, the block stripped); None when it gives none. Linear-time, never
+    raises."""
     if not isinstance(text, str):
         return None
     if kind == "tag":
@@ -241,31 +273,86 @@ def read_answer(text: str, kind: str) -> str | None:
         for found in _NUMBER.finditer(text):
             pass
         return None if found is None else found.group(0)
-    for line in reversed(text.splitlines()):
-        if line.strip():
-            return line.strip()
-    return None
+    block = "\n".join(text.rstrip().splitlines()[-lines:]).strip()
+    return block or None
+
+
+def _answer_lines(answer) -> int:
+    """How many lines an oracle answer spans (its blank lines inside included; at least 1): how many of a
+    completion's last lines a ``line`` answer is read from."""
+    return max(1, len(str(answer).strip().splitlines()))
+
+
+def _source_rows(completions, columns: dict) -> list[tuple]:
+    """Each completion's source (task, kind, settings, seed, index, size), checked: a column that is missing, is
+    not one value per completion, or holds a value that cannot name an entry is refused, naming column and row."""
+    missing = [name for name in SOURCE_COLUMNS if columns.get(name) is None]
+    if missing:
+        raise ValueError(
+            f"reasoning_gym_reward needs the dataset's columns {list(SOURCE_COLUMNS)} (build_splits writes them); "
+            f"{missing} missing."
+        )
+    for name in SOURCE_COLUMNS:
+        values = columns[name]
+        if isinstance(values, str | bytes) or not hasattr(values, "__len__"):
+            raise ValueError(
+                f"reasoning_gym_reward: column {name!r} must hold one value per completion, got "
+                f"{type(values).__name__} {str(values)[:80]!r}."
+            )
+        if len(values) != len(completions):
+            raise ValueError(
+                f"reasoning_gym_reward: column {name!r} has {len(values)} values for {len(completions)} completions."
+            )
+    rows = []
+    for row, (task, kind, config, seed, index, size) in enumerate(zip(*(columns[n] for n in SOURCE_COLUMNS))):
+        if not isinstance(task, str):
+            raise _bad_value("task", row, task, "expected a task name")
+        if kind not in ANSWER_KINDS:
+            raise _bad_value("answer_kind", row, kind, f"expected one of {list(ANSWER_KINDS)}")
+        for name, value in (("source_seed", seed), ("source_index", index), ("source_size", size)):
+            if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+                raise _bad_value(name, row, value, "expected an integer >= 0")
+        if index >= size:
+            raise _bad_value("source_index", row, index, f"expected an index below the row's source_size {size}")
+        if not isinstance(config, str) or not isinstance(_settings(config), dict):
+            raise _bad_value("source_config", row, str(config)[:80], "expected generator settings as a JSON object")
+        rows.append((task, kind, config, int(seed), int(index), int(size)))
+    return rows
+
+
+def _bad_value(column: str, row: int, value, wanted: str) -> ValueError:
+    return ValueError(f"reasoning_gym_reward: column {column!r}, row {row}: {wanted}, got {value!r}.")
+
+
+@lru_cache(maxsize=256)
+def _settings(config: str) -> dict | None:
+    """A row's stored generator settings, or None when they are not JSON."""
+    try:
+        return json.loads(config)
+    except json.JSONDecodeError:
+        return None
 
 
 def reasoning_gym_reward(
     completions, task, answer_kind, source_config, source_seed, source_index, source_size, **kwargs
 ) -> list[float]:
     """The task's own verifier on the answer each completion gives (``read_answer``), with the entry the
-    question was generated as (regenerated from its source columns): a TRL reward function
+    question was generated as (regenerated from its source columns, once per entry): a TRL reward function
     (``--reward_funcs trl_curriculum.reasoning_gym_tasks.reasoning_gym_reward``). An unreadable answer, or a
-    verifier that fails on it, scores 0; nothing raises."""
+    verifier that fails on it, scores 0; nothing the model writes raises. The source columns are data: one that
+    is missing, misaligned or malformed raises a ValueError naming it (``_source_rows``)."""
     _require()
+    columns = dict(zip(SOURCE_COLUMNS, (task, answer_kind, source_config, source_seed, source_index, source_size)))
     rewards = []
-    for completion, name, kind, config, seed, index, size in zip(
-        completions, task, answer_kind, source_config, source_seed, source_index, source_size
-    ):
-        given = read_answer(completion_text(completion), kind)
+    for completion, (name, kind, config, seed, index, size) in zip(completions, _source_rows(completions, columns)):
+        entry = _entry(name, config, seed, size, index)
+        lines = _answer_lines(entry["answer"]) if kind == "line" else 1
+        given = read_answer(completion_text(completion), kind, lines)
         if given is None:
             rewards.append(0.0)
             continue
-        generator = _generator(name, config, int(seed), int(size))
         try:
-            score = float(generator.score_answer(given, generator[int(index)]))
+            score = float(_generator(name, config, seed, size).score_answer(given, entry))
         except Exception:  # noqa: BLE001 - a verifier choking on model output is a wrong answer, not a crash
             score = 0.0
         rewards.append(score if score == score else 0.0)  # NaN-safe
