@@ -110,5 +110,5 @@ def test_bad_level_up_settings_are_refused(tmp_path, overrides, message):
 def test_level_up_needs_its_levels_and_names_a_missing_task_column(tmp_path):
     with pytest.raises(ValueError, match="draws by difficulty, but difficulty_column is none"):
         grpo_trainer(tmp_path, curriculum="levelup", difficulty_column="none")
-    with pytest.raises(ValueError, match="no 'tsk' column"):
+    with pytest.raises(ValueError, match=r"no 'tsk' column \(curriculum_task_column\).* Point curriculum_task_column"):
         grpo_trainer(tmp_path, dataset=_task_rows(), curriculum="levelup", curriculum_task_column="tsk")

@@ -28,6 +28,7 @@ import math
 import os
 import zipfile
 from dataclasses import dataclass, field, fields
+from numbers import Real
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -119,10 +120,10 @@ CURRICULUM_STATE_NAME = "curriculum_state.json"
 CURRICULUM_ARRAYS_NAME = "curriculum_state.npz"
 
 
-def _check_float(name: str, value, requirement: str, ok) -> None:
-    """Refuse a setting that is not a finite number meeting ``requirement``, naming both."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
-        raise ValueError(f"{name} must be a finite number {requirement}, got {value!r}.")
+def _check_float(name: str, value, requirement: str = "", ok=lambda v: True) -> None:
+    """Refuse a setting that is not a finite real number (numpy's included) meeting ``requirement``, naming both."""
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or not ok(value):
+        raise ValueError(f"{name} must be a finite number{' ' + requirement if requirement else ''}, got {value!r}.")
 
 
 @dataclass
@@ -397,6 +398,12 @@ class CurriculumArguments:
     )
 
     def __post_init__(self):
+        for setting in fields(CurriculumArguments):  # numpy numbers as Python's: checked alike, saved as JSON
+            value = getattr(self, setting.name)
+            if isinstance(value, np.generic):
+                setattr(self, setting.name, value.item())
+            elif isinstance(value, list | tuple) and any(isinstance(v, np.generic) for v in value):
+                setattr(self, setting.name, [v.item() if isinstance(v, np.generic) else v for v in value])
         if isinstance(self.difficulty_column, str) and self.difficulty_column.strip().lower() in ("", "none"):
             self.difficulty_column = None
         if self.curriculum not in CURRICULA:
@@ -421,15 +428,17 @@ class CurriculumArguments:
         reward_range = list(self.curriculum_reward_range)
         if (
             len(reward_range) != 2
-            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in reward_range)
+            or not all(isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v) for v in reward_range)
             or not reward_range[0] < reward_range[1]
+            or not math.isfinite(reward_range[1] - reward_range[0])
         ):
             raise ValueError(
-                f"curriculum_reward_range must be [low, high] of finite numbers with low < high, got {reward_range}."
+                f"curriculum_reward_range must be [low, high] of finite numbers with low < high (and a finite "
+                f"width), got {reward_range}."
             )
         low, high = reward_range
         if self.curriculum_target_reward is not None:
-            _check_float("curriculum_target_reward", self.curriculum_target_reward, "finite", lambda v: True)
+            _check_float("curriculum_target_reward", self.curriculum_target_reward)
             if not low < self.curriculum_target_reward < high:
                 raise ValueError(
                     f"curriculum_target_reward={self.curriculum_target_reward} lies outside the reward's range "
@@ -458,7 +467,7 @@ class CurriculumArguments:
         )
         _check_float("curriculum_target_pass_rate", self.curriculum_target_pass_rate, "in (0, 1)", lambda v: 0 < v < 1)
         if self.curriculum_success_threshold is not None:
-            _check_float("curriculum_success_threshold", self.curriculum_success_threshold, "finite", lambda v: True)
+            _check_float("curriculum_success_threshold", self.curriculum_success_threshold)
             if not low < self.curriculum_success_threshold <= high:
                 raise ValueError(
                     f"curriculum_success_threshold={self.curriculum_success_threshold} lies outside (low, high] of "
@@ -655,21 +664,25 @@ def update_delay_steps(args) -> int:
     return 1 + math.ceil((1 + prefetch) / args.gradient_accumulation_steps)
 
 
-def read_column(dataset, column: str) -> list:
-    """One column of a map-style dataset, or a ``ValueError`` listing the columns it does have."""
+def read_column(dataset, column: str, setting: str = "difficulty_column") -> list:
+    """One column of a map-style dataset (the one ``setting`` names), or a ``ValueError`` listing the columns it
+    does have."""
     names = getattr(dataset, "column_names", None)
     if names is not None:
         if column not in names:
+            remedy = (
+                "Add one (e.g. with `trl-curriculum score`) or point" if setting == "difficulty_column" else "Point"
+            )
             raise ValueError(
-                f"The training dataset has no {column!r} column (difficulty_column); its columns are {names}. "
-                "Add one (e.g. with `trl-curriculum score`) or point difficulty_column at the right one."
+                f"The training dataset has no {column!r} column ({setting}); its columns are {names}. "
+                f"{remedy} {setting} at the right one."
             )
         return list(dataset[column])
     values = []
     for row, example in enumerate(dataset):
         if not isinstance(example, dict) or column not in example:
             present = sorted(example) if isinstance(example, dict) else type(example).__name__
-            raise ValueError(f"Training example {row} has no {column!r} key (difficulty_column); it has {present}.")
+            raise ValueError(f"Training example {row} has no {column!r} key ({setting}); it has {present}.")
         values.append(example[column])
     return values
 
@@ -841,7 +854,7 @@ class CurriculumTrainerMixin:
         if task_column is None:
             tasks = np.zeros(layout.num_rows, dtype=np.int64)
         else:
-            tasks, _ = task_ids(read_column(self.train_dataset, task_column))
+            tasks, _ = task_ids(read_column(self.train_dataset, task_column, "curriculum_task_column"))
         values = validate_difficulties(difficulty, args.difficulty_column or "difficulty", "rank")
         _, levels = level_of_rows(values, tasks)
         per_step = args.per_device_train_batch_size * args.gradient_accumulation_steps * self.accelerator.num_processes
