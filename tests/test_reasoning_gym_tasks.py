@@ -65,6 +65,11 @@ def test_levels_become_one_axis_and_the_splits_are_deterministic_and_apart():
     assert len(questions) == len(pool)  # nor twice in it
 
 
+def test_a_number_is_its_last_one_signed_by_either_minus():
+    assert read_answer("7 - 19 = \u221212, so \u221212", "number") == "-12"
+    assert read_answer("1,234 then -5.5", "number") == "-5.5" and read_answer("none here", "number") is None
+
+
 def test_the_verifier_scores_what_the_completion_answers():
     pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-1")], per_level=4, held_out_per_level=0)
     columns = {k: pool[k] for k in pool.column_names if k != "prompt"}

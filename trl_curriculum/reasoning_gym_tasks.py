@@ -44,7 +44,7 @@ from .completions import completion_text
 ANSWER_INSTRUCTION = "Give your final answer inside <answer></answer> tags."
 ANSWER_KINDS = ("tag", "number", "line")
 SOURCE_COLUMNS = ("task", "answer_kind", "source_config", "source_seed", "source_index", "source_size")
-_NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?")
+_NUMBER = re.compile(r"[-+\u2212]?\d[\d,]*(?:\.\d+)?")  # U+2212, the typeset minus, read as "-"
 _LEVEL_SPEC = re.compile(r"^(\w+)=(\d+)-(\d+)$")
 
 
@@ -272,7 +272,7 @@ def read_answer(text: str, kind: str, lines: int = 1) -> str | None:
         found = None
         for found in _NUMBER.finditer(text):
             pass
-        return None if found is None else found.group(0)
+        return None if found is None else found.group(0).replace("\u2212", "-")
     block = "\n".join(text.rstrip().splitlines()[-lines:]).strip()
     return block or None
 
