@@ -324,11 +324,19 @@ def test_the_difficulty_is_not_written_over_a_column_the_data_uses(tmp_path, cap
 
 @pytest.mark.parametrize(
     "name, problem",
-    [("empty.jsonl", "is empty"), ("missing.jsonl", "does not exist"), ("./no/such/folder", "does not exist")],
+    [
+        ("empty.jsonl", "is empty"),
+        ("empty_disk", "is empty"),  # save_to_disk of no rows: no data file at all
+        ("filtered_disk", "is empty"),  # filtered down to no rows: a data file of none
+        ("missing.jsonl", "does not exist"),
+        ("./no/such/folder", "does not exist"),
+    ],
 )
 def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name, problem):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "empty.jsonl").write_text("")
+    Dataset.from_dict({"prompt": [], "row_id": []}).save_to_disk(str(tmp_path / "empty_disk"))
+    rows(2).filter(lambda row: False).save_to_disk(str(tmp_path / "filtered_disk"))
     with pytest.raises(SystemExit):
         _score_command(tmp_path, name, tmp_path / "out")
     error = capsys.readouterr().err
@@ -354,3 +362,74 @@ def test_score_refuses_an_out_that_is_a_file(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(_score_argv(tmp_path, tmp_path / "data.jsonl", tmp_path / "out"))
     assert "is a file, not a folder" in capsys.readouterr().err
+
+
+def test_score_does_not_write_over_a_dataset_that_is_not_its_jobs_output(model_and_data, tmp_path, capsys):
+    model_dir, data = model_and_data
+    target = tmp_path / "out" / "data" / "train.parquet"
+    target.parent.mkdir(parents=True)
+    Dataset.from_dict({"prompt": ["someone else's"], "difficulty": [0.5]}).to_parquet(str(target))
+    before = target.read_bytes()
+    with pytest.raises(SystemExit):  # put there by hand: no job's progress file claims it
+        main(_score_argv(model_dir, data, tmp_path / "out"))
+    error = capsys.readouterr().err
+    assert f"--out {tmp_path / 'out'} already holds a dataset ({target})" in error and "--overwrite" in error
+    assert target.read_bytes() == before
+    main(_score_argv(model_dir, data, tmp_path / "out", "--overwrite"))
+    assert load_dataset(str(target.parent), split="train")["row_id"] == list(range(6))
+    main(_score_argv(model_dir, data, tmp_path / "out"))  # the same job again: its own output, replaced
+    assert "Scored 6 rows" in capsys.readouterr().out
+    # this job's progress file, but other rows in the output: not its own either
+    Dataset.from_dict({"prompt": ["someone else's"], "difficulty": [0.5]}).to_parquet(str(target))
+    with pytest.raises(SystemExit):
+        main(_score_argv(model_dir, data, tmp_path / "out"))
+    assert "whose rows are not those the job in" in capsys.readouterr().err
+
+
+def bad_rows(kind):
+    good = [{"prompt": f"item {i} :", "row_id": i} for i in range(4)]
+    if kind == "null":
+        good[2]["prompt"] = None
+    elif kind == "int":
+        good = [{"prompt": i, "row_id": i} for i in range(4)]
+    elif kind == "message":
+        good = [{"prompt": [{"role": "user", "content": f"item {i}"}], "row_id": i} for i in range(4)]
+        good[1]["prompt"] = [{"role": "user"}]
+    elif kind == "column":
+        good = [{"prompt": f"item {i} :"} for i in range(4)]
+    return good
+
+
+@pytest.mark.parametrize(
+    "kind, problem",
+    [
+        ("null", "data.jsonl, row 2: the prompt ('prompt' column) is None"),
+        ("int", "data.jsonl, row 0: the prompt ('prompt' column) is 0 (int)"),
+        ("message", "data.jsonl, row 1: the prompt ('prompt' column) message 0 has 'content' None, not a string"),
+        (
+            "column",
+            "Reward function test_pass_rate_scoring.length_reward needs the column(s) ['row_id'], which "
+            "{data} lacks; its columns are ['prompt']",
+        ),
+    ],
+)
+def test_bad_rows_and_missing_reward_columns_are_refused_before_the_model_loads(tmp_path, capsys, kind, problem):
+    data = tmp_path / "data.jsonl"
+    data.write_text("".join(json.dumps(row) + "\n" for row in bad_rows(kind)))
+    with pytest.raises(SystemExit):  # no model at all: what is named is the data, before any loading
+        main(_score_argv(tmp_path / "no_model", data, tmp_path / "out"))
+    error = capsys.readouterr().err
+    assert problem.format(data=data) in error and "Traceback" not in error
+
+
+def test_the_columns_a_reward_needs_are_its_parameters_without_a_default():
+    from trl_curriculum.difficulty.pass_rate import check_scoring_inputs, required_columns
+
+    def reward(completions, answer, prompts, trainer_state, completion_ids, *args, scale=1.0, level, **kwargs):
+        return [1.0 for _ in completions]
+
+    assert required_columns(reward) == ["answer", "level"]
+    assert required_columns(length_reward) == ["row_id"] and required_columns(Interrupting()) == []
+    check_scoring_inputs(rows(2).add_column("answer", ["1", "2"]).add_column("level", [0, 1]), [reward])
+    with pytest.raises(ValueError, match=r"needs the column\(s\) \['prompt'\].*passed as `prompts`"):
+        check_scoring_inputs(rows(2), [lambda completions, prompt: completions])

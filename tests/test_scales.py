@@ -22,13 +22,25 @@ def test_minmax_and_constant_columns():
         ([0.1, 0.2, float("inf")], "minmax", "row 2: difficulty inf is not finite"),
         ([0.1, 1.5, 0.2], "raw", r"row 1: difficulty 1.5 is outside \[0, 1\]"),
         ([0.1, -0.2], "raw", r"row 1: difficulty -0.2 is outside"),
-        ([0.1, None], "rank", "row 1: difficulty None is not"),
+        ([0.1, None], "rank", r"row 1: difficulty is missing \(null: how a NaN or an empty cell is stored\)"),
         ([0.1, "hard"], "rank", "row 1: difficulty 'hard' is not a number"),
+        # a CSV column read as text because of one word: the word's row, not the first number written as text
+        (["0.0", "0.5", "hard", "0.7"], "raw", "row 2: difficulty 'hard' is not a number"),
+        (["0.0", "0.5"], "raw", "row 0: difficulty '0.0' is text, not a number"),
+        ([0.1, [0.2]], "rank", r"row 1: difficulty \[0.2\] is not a number"),
+        (np.array(["0.1", "hard"]), "rank", "row 1: difficulty 'hard' is not a number"),
     ],
 )
 def test_bad_difficulties_name_row_and_value(values, scale, message):
     with pytest.raises(ValueError, match=message):
         validate_difficulties(values, column="difficulty", scale=scale)
+
+
+def test_the_file_a_bad_difficulty_came_from_is_named():
+    with pytest.raises(ValueError, match=r"^data/str.csv, column 'difficulty', row 1: difficulty 'hard'"):
+        validate_difficulties(["0.0", "hard"], source="data/str.csv")
+    with pytest.raises(ValueError, match=r"^data/x.parquet, column 'd', row 1: difficulty inf is not finite"):
+        validate_difficulties([0.0, float("inf")], column="d", source="data/x.parquet")
 
 
 def test_raw_outside_range_is_fine_for_rank():

@@ -164,3 +164,54 @@ def test_plot_refuses_a_mean_outside_the_difficulty_axis(setup, tmp_path, capsys
     with pytest.raises(SystemExit):
         main(["plot", "--dataset", str(tmp_path / "ds"), "--out", str(tmp_path / "p"), "--mu0", mu0])
     assert "must be a number in [0, 1]" in capsys.readouterr().err and not (tmp_path / "p").exists()
+
+
+def _difficulty_csv(path, values):
+    path.write_text("prompt,difficulty\n" + "".join(f"q{i},{v}\n" for i, v in enumerate(values)))
+    return path
+
+
+def test_plot_evaluates_a_bounded_number_of_steps_however_long_the_run(tmp_path, monkeypatch):
+    from trl_curriculum import plots
+
+    data = _difficulty_csv(tmp_path / "d.csv", [i / 9 for i in range(10)])
+    evaluated = []
+    real = plots.sampling_drift
+
+    def recording(scaled, mus, sigma, bins=40):
+        evaluated.append(list(mus))
+        return real(scaled, mus, sigma, bins)
+
+    monkeypatch.setattr(plots, "sampling_drift", recording)
+    main(["plot", "--dataset", str(data), "--out", str(tmp_path / "p"), "--steps", "50"])
+    assert evaluated[-1] == plots.scheduled_mus(50, 0.0)  # a short run: every step, as before
+    main(["plot", "--dataset", str(data), "--out", str(tmp_path / "p"), "--steps", "5000"])
+    assert len(evaluated[-1]) == plots.DRIFT_STEPS and evaluated[-1][0] == 0.0 and evaluated[-1][-1] == 1.0
+    main(["plot", "--dataset", str(data), "--out", str(tmp_path / "p"), "--steps", str(10**9)])  # no memory for 1e9
+    assert len(evaluated[-1]) == plots.DRIFT_STEPS and (tmp_path / "p" / "sampling_drift.png").stat().st_size > 5000
+    steps = plots.drawn_steps(10**9)
+    assert steps[0] == 0 and steps[-1] == 10**9 - 1 and np.all(np.diff(steps) > 0)
+
+
+@pytest.mark.parametrize(
+    "values, problem",
+    [
+        (["0.0", "0.1", "0.2", "0.3", "0.4", "0.5", "hard", "0.7"], "row 6: difficulty 'hard' is not a number"),
+        (["0.0", "0.1", "", "0.3"], "row 2: difficulty is missing (null: how a NaN or an empty cell is stored)"),
+        (["0.0", "0.1", "nan", "0.3"], "row 2: difficulty is missing"),
+    ],
+)
+def test_plot_names_the_file_row_and_value_of_a_bad_difficulty(tmp_path, capsys, values, problem):
+    data = _difficulty_csv(tmp_path / "d.csv", values)
+    with pytest.raises(SystemExit):
+        main(["plot", "--dataset", str(data), "--out", str(tmp_path / "p"), "--scale", "raw"])
+    assert f"{data}, column 'difficulty', {problem}" in capsys.readouterr().err
+
+
+def test_plot_refuses_an_empty_saved_dataset_by_name(tmp_path, capsys):
+    from datasets import Dataset
+
+    Dataset.from_dict({"prompt": [], "difficulty": []}).save_to_disk(str(tmp_path / "empty"))
+    with pytest.raises(SystemExit):
+        main(["plot", "--dataset", str(tmp_path / "empty"), "--out", str(tmp_path / "p")])
+    assert f"{tmp_path / 'empty'} is empty: there are no rows to load." in capsys.readouterr().err

@@ -8,6 +8,7 @@ import math
 import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from .cli_args import REFUSALS, CommandParser, add_command, positive_float, positive_int, unit_float
 from .difficulty.attention import LAYER_FUSIONS
@@ -17,6 +18,7 @@ from .schedules import SCHEDULES
 
 
 def _load_dataset(name: str):
+    """The one split ``--dataset`` names, refused when it has no rows (as an empty data file is)."""
     from .grpo_script import load_named_dataset
 
     dataset = load_named_dataset(name)
@@ -24,6 +26,8 @@ def _load_dataset(name: str):
         if "train" not in dataset:
             raise ValueError(f"{name} has splits {list(dataset)}; point --dataset at one split's data.")
         dataset = dataset["train"]
+    if len(dataset) == 0:
+        raise ValueError(f"{name} is empty: there are no rows to load.")
     return dataset
 
 
@@ -89,9 +93,8 @@ def _score(args) -> None:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out {args.out} is a file, not a folder: the scores need a folder of their own.")
     dataset = _load_dataset(args.dataset)
-    if len(dataset) == 0:
-        raise ValueError(f"{args.dataset} has no rows: there is nothing to score.")
     _check_output_column(dataset, args)
+    _check_scored_output(args)
     scored = _score_sade(args, dataset) if args.method == "sade" else _score_pass_rate(args, dataset)
     target = Path(args.out) / SCORED_DATA
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -106,6 +109,53 @@ def _score(args) -> None:
         f"Train on it: --dataset_name {target.parent} (TRL's scripts, trl-curriculum grpo), or "
         f"datasets.load_dataset({str(target.parent)!r}, split='train')"
     )
+
+
+def _refuse_replacing(out, written: list[Path], why: str = "") -> NoReturn:
+    """Refuse to write over the dataset files ``written`` in ``--out`` (what ``reasoning-gym`` and ``score`` do
+    without ``--overwrite``), naming them and, when given, ``why`` they are not the command's own to replace."""
+    raise ValueError(
+        f"--out {out} already holds a dataset ({', '.join(str(p) for p in written)}){why}: choose another "
+        "folder, or pass --overwrite to replace it."
+    )
+
+
+def _recorded_rows(progress: Path) -> str | None:
+    """The dataset fingerprint in the job record heading the progress file ``progress``; None without one."""
+    try:
+        with open(progress, encoding="utf-8") as f:
+            return json.loads(f.readline())["job"]["dataset"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _check_scored_output(args) -> None:
+    """Refuse, without ``--overwrite``, to write over a dataset at ``<out>/data/train.parquet`` that is not this
+    job's own output.
+
+    It is the job's own when ``--out`` holds this method's progress file and the job it records was on the same
+    rows (the file's content fingerprint, every column but the difficulty column, is the one recorded). The rest
+    of the job (the input's rows, model, settings) is compared with that same record as scoring starts, and any
+    other job is refused there, before anything is written: so a resumed or repeated job, and scoring in place
+    (``--dataset <out>/data``), replace only what that job wrote, and a dataset put there by hand or by another
+    command is never replaced unasked."""
+    from .difficulty.pass_rate import PROGRESS_FILE as PASS_RATE_PROGRESS
+    from .difficulty.scorer import PROGRESS_FILE as SADE_PROGRESS
+    from .fingerprint import dataset_fingerprint
+
+    target = Path(args.out) / SCORED_DATA
+    if args.overwrite or not target.exists():
+        return
+    progress = Path(args.out) / (SADE_PROGRESS if args.method == "sade" else PASS_RATE_PROGRESS)
+    recorded = _recorded_rows(progress)
+    if recorded is None:
+        _refuse_replacing(args.out, [target], f", and no {progress.name} there says a {args.method} job wrote it")
+    try:
+        rows = dataset_fingerprint(_load_dataset(str(target)), exclude=(args.difficulty_column,))
+    except ValueError:  # unreadable or empty: not what a finished job wrote
+        rows = None
+    if rows != recorded:
+        _refuse_replacing(args.out, [target], f", whose rows are not those the job in {progress} scored")
 
 
 def _check_output_column(dataset, args) -> None:
@@ -154,7 +204,7 @@ def _score_sade(args, dataset):
 
 
 def _score_pass_rate(args, dataset):
-    from .difficulty.pass_rate import HFSampler, VLLMSampler, score_pass_rate
+    from .difficulty.pass_rate import HFSampler, VLLMSampler, check_scoring_inputs, score_pass_rate
     from .grpo_script import reward_function
 
     if not args.reward_funcs:
@@ -169,6 +219,7 @@ def _score_pass_rate(args, dataset):
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
         raise ValueError(f"--reward_range must be two finite numbers low < high, got {args.reward_range}.")
     funcs = [reward_function(name) for name in args.reward_funcs]  # named before the model loads
+    check_scoring_inputs(dataset, funcs, args.prompt_column, source=args.dataset)  # so are bad rows and columns
     if args.backend == "vllm":
         sampler = VLLMSampler(
             args.model,
@@ -208,10 +259,7 @@ def _reasoning_gym(args) -> None:
         raise ValueError(f"--out {args.out}: {data} is a file, not a folder.")
     written = [data / f"{split}.parquet" for split in ("train", "test") if (data / f"{split}.parquet").exists()]
     if written and not args.overwrite:
-        raise ValueError(
-            f"--out {args.out} already holds a dataset ({', '.join(str(p) for p in written)}): choose another "
-            "folder, or pass --overwrite to replace it."
-        )
+        _refuse_replacing(args.out, written)
     pool, held_out = build_splits(tasks, args.per_level, args.held_out_per_level, args.seed, args.answer_format)
     data.mkdir(parents=True, exist_ok=True)
     for split, rows in (("train", pool), ("test", held_out)):
@@ -236,7 +284,7 @@ def _real_model(args) -> None:
 
 
 def _plot(args) -> None:
-    from .plots import plot_difficulty_distribution, plot_sampling_drift, scheduled_mus
+    from .plots import drawn_steps, plot_difficulty_distribution, plot_sampling_drift, scheduled_mus
     from .scales import scale_difficulties, validate_difficulties
 
     dataset = _load_dataset(args.dataset)
@@ -244,10 +292,15 @@ def _plot(args) -> None:
         raise ValueError(
             f"{args.dataset} has no {args.difficulty_column!r} column; its columns are {dataset.column_names}."
         )
-    raw = validate_difficulties(dataset[args.difficulty_column], column=args.difficulty_column, scale=args.scale)
+    raw = validate_difficulties(
+        dataset[args.difficulty_column], column=args.difficulty_column, scale=args.scale, source=args.dataset
+    )
     a = plot_difficulty_distribution(raw, f"{args.out}/difficulty_distribution.png")
-    mus = scheduled_mus(args.steps, args.mu0, args.schedule, args.power)
-    b = plot_sampling_drift(scale_difficulties(raw, args.scale), mus, args.sigma, f"{args.out}/sampling_drift.png")
+    steps = drawn_steps(args.steps)  # a bounded number of columns, however long the run
+    mus = scheduled_mus(args.steps, args.mu0, args.schedule, args.power, steps=steps)
+    b = plot_sampling_drift(
+        scale_difficulties(raw, args.scale), mus, args.sigma, f"{args.out}/sampling_drift.png", steps=steps
+    )
     print(f"Wrote {a} and {b}")
 
 
@@ -294,6 +347,12 @@ def parser() -> CommandParser:
         "--overwrite_column",
         action="store_true",
         help="replace --difficulty_column even when the dataset holds another column of that name",
+    )
+    score.add_argument(
+        "--overwrite",
+        action="store_true",
+        help=f"replace a dataset already at <out>/{SCORED_DATA} that this job did not write (a rerun of the same "
+        "job, resumed or in place, replaces its own output without it)",
     )
     score.add_argument("--batch_size", type=positive_int, default=4, help="rows per forward pass (default: 4)")
     score.add_argument(

@@ -67,6 +67,18 @@ def reward_function(name: str):
         raise ValueError(f"Cannot import reward function {name!r}: {error}") from None
 
 
+def _saved_without_rows(folder: Path) -> bool:
+    """Whether ``folder`` is a ``save_to_disk`` dataset of no rows: its ``state.json`` lists no data files (an
+    unreadable one is left to ``load_from_disk`` to name)."""
+    import json
+
+    try:
+        state = json.loads((folder / "state.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(state, dict) and state.get("_data_files") == []
+
+
 def load_named_dataset(name: str, config: str | None = None, streaming: bool = False):
     """A ``save_to_disk`` directory, a .json/.jsonl/.csv/.parquet file, or a hub dataset, by name."""
     from datasets import load_dataset, load_from_disk
@@ -74,6 +86,8 @@ def load_named_dataset(name: str, config: str | None = None, streaming: bool = F
     path = Path(name)
     formats = {".jsonl": "json", ".json": "json", ".csv": "csv", ".parquet": "parquet"}
     if path.is_dir() and (path / "dataset_info.json").exists():
+        if _saved_without_rows(path):  # datasets' own loader fails on it with an IndexError
+            raise ValueError(f"{name} is empty: there are no rows to load.")
         return load_from_disk(name)
     if path.is_file():
         kind = formats.get(path.suffix)

@@ -52,12 +52,17 @@ def plot_sampling_drift(
     sampled_mean: Sequence[float] | None = None,
     bins: int = 40,
     title: str = "Sampling distribution over training",
+    steps: Sequence[int] | None = None,
 ) -> Path:
-    """Heatmap of P(difficulty bin | step) with mu(t) and, when given, the mean difficulty actually trained."""
+    """Heatmap of P(difficulty bin | step) with mu(t) and, when given, the mean difficulty actually trained.
+
+    ``steps``: the optimizer step of each of ``mus``, evenly spaced (``drawn_steps``; default every step,
+    ``0 .. len(mus) - 1``)."""
     drift = sampling_drift(scaled_difficulty, mus, sigma, bins)
-    steps = np.arange(len(mus))
+    steps = np.arange(len(mus)) if steps is None else np.asarray(steps)
     fig, ax = plt.subplots(figsize=(7, 3.8))
-    image = ax.imshow(drift, origin="lower", aspect="auto", cmap="viridis", extent=(0, max(len(mus) - 1, 1), 0, 1))
+    extent = (steps[0], max(steps[-1], steps[0] + 1), 0, 1)
+    image = ax.imshow(drift, origin="lower", aspect="auto", cmap="viridis", extent=extent)
     ax.plot(steps, mus, color="white", lw=2, label="mu(t)")
     if sampled_mean is not None:
         ax.plot(
@@ -75,9 +80,24 @@ def plot_sampling_drift(
     return save_figure(fig, out_png)
 
 
-def scheduled_mus(total_steps: int, mu0: float, schedule: str = "linear", power: float = 0.5) -> list[float]:
-    """mu(t) for every step of a run of ``total_steps``."""
-    return [mu_at_step(t, total_steps, mu0, schedule, power) for t in range(total_steps)]
+# Steps a drift plot evaluates at most: more columns than a PNG of the run has pixels add cost, not detail.
+DRIFT_STEPS = 1000
+
+
+def drawn_steps(total_steps: int, limit: int = DRIFT_STEPS) -> np.ndarray:
+    """The steps of a run of ``total_steps`` that a drift plot evaluates: every one up to ``limit`` steps, else
+    ``limit`` evenly spaced ones from the first to the last, so a plot costs the same for any run length."""
+    if total_steps <= limit:
+        return np.arange(total_steps)
+    return np.unique(np.linspace(0, total_steps - 1, limit).round().astype(np.int64))
+
+
+def scheduled_mus(
+    total_steps: int, mu0: float, schedule: str = "linear", power: float = 0.5, steps: Sequence[int] | None = None
+) -> list[float]:
+    """mu(t) for every step of a run of ``total_steps``, or for the given ``steps`` of it (``drawn_steps``)."""
+    steps = range(total_steps) if steps is None else steps
+    return [mu_at_step(int(t), total_steps, mu0, schedule, power) for t in steps]
 
 
 def plot_curves(

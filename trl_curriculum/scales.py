@@ -47,29 +47,57 @@ def resolve_scale(requested: str | None, pass_rate_column: bool) -> str:
     return "raw" if pass_rate_column else "rank"
 
 
-def validate_difficulties(values, column: str = "difficulty", scale: str = "raw") -> np.ndarray:
-    """Return ``values`` as a float64 array, or raise ``ValueError`` naming the first bad row and value.
+def _numeric_text(value: str) -> bool:
+    """Whether ``value`` is a number written as text (``"0.5"``, ``"nan"``)."""
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
 
-    Rejects None, NaN and inf anywhere, and values outside [0, 1] when ``scale == "raw"``.
+
+def _first_non_number(values: list):
+    """``(row, problem)`` of the first value that is not a number, or None: a missing value (None: what Arrow and
+    pandas store a NaN or an empty cell as), text, bytes or a sequence. Text that is not a number comes before
+    numbers written as text, so a CSV column read as text because of one word names that word's row."""
+    text = None
+    for row, value in enumerate(values):
+        if value is None:
+            return row, "is missing (null: how a NaN or an empty cell is stored), not a number"
+        if isinstance(value, str) and _numeric_text(value):
+            text = text or (row, f"{value!r} is text, not a number (the column holds numbers written as text)")
+        elif isinstance(value, (str, bytes, list, tuple, dict)):
+            return row, f"{value!r:.80} is not a number"
+    return text
+
+
+def validate_difficulties(
+    values, column: str = "difficulty", scale: str = "raw", source: str | None = None
+) -> np.ndarray:
+    """Return ``values`` as a float64 array, or raise ``ValueError`` naming the first bad row and value (and
+    ``source``, the file or folder the column was read from, when given).
+
+    Rejects None, NaN, inf, text and sequences anywhere, and values outside [0, 1] when ``scale == "raw"``.
     """
     if scale not in DIFFICULTY_SCALES:
         raise ValueError(f"Unknown difficulty scale {scale!r}; expected one of {DIFFICULTY_SCALES}.")
-    if not isinstance(values, np.ndarray):
-        values = list(values)
-        for row, value in enumerate(values):
-            if value is None or isinstance(value, (str, bytes)):
-                raise ValueError(f"Column {column!r}, row {row}: difficulty {value!r} is not a number.")
+    where = f"{source}, column {column!r}" if source else f"Column {column!r}"
+    if not isinstance(values, np.ndarray) or values.dtype.kind in "OSU":  # objects or text: checked one by one
+        values = values.tolist() if isinstance(values, np.ndarray) else list(values)
+        bad = _first_non_number(values)
+        if bad is not None:
+            raise ValueError(f"{where}, row {bad[0]}: difficulty {bad[1]}.")
     try:
         array = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"Column {column!r} must hold one number per row: {error}") from None
+        raise ValueError(f"{where} must hold one number per row: {error}") from None
     if array.ndim != 1:
-        raise ValueError(f"Column {column!r} must hold one number per row, got an array of shape {array.shape}.")
+        raise ValueError(f"{where} must hold one number per row, got an array of shape {array.shape}.")
     bad = ~np.isfinite(array)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         raise ValueError(
-            f"Column {column!r}, row {row}: difficulty {float(array[row])} is not finite "
+            f"{where}, row {row}: difficulty {float(array[row])} is not finite "
             f"({int(bad.sum())} non-finite value(s) in all). Fill or drop these rows before training."
         )
     if scale == "raw":
@@ -77,7 +105,7 @@ def validate_difficulties(values, column: str = "difficulty", scale: str = "raw"
         if outside.any():
             row = int(np.flatnonzero(outside)[0])
             raise ValueError(
-                f"Column {column!r}, row {row}: difficulty {float(array[row])} is outside [0, 1], which "
+                f"{where}, row {row}: difficulty {float(array[row])} is outside [0, 1], which "
                 f"curriculum_difficulty_scale='raw' requires. Use 'rank' or 'minmax' to rescale it."
             )
     return array

@@ -11,6 +11,7 @@ batch is appended to ``pass_rate_progress.jsonl`` and a rerun skips the rows alr
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 
@@ -149,6 +150,70 @@ def function_name(func) -> str:
     return f"{getattr(func, '__module__', '?')}.{name}"
 
 
+# What TRL's GRPOTrainer hands every reward function besides the dataset's columns (its _calculate_rewards); the
+# prompt column itself is passed as ``prompts``, never by its own name.
+TRAINER_REWARD_ARGUMENTS = frozenset(
+    {"prompts", "completions", "completion_ids", "trainer_state", "log_extra", "log_metric", "environments"}
+)
+
+
+def required_columns(func) -> list[str]:
+    """The dataset columns a reward function cannot be called without: its named parameters without a default
+    (not ``*args``/``**kwargs``), less the arguments the trainer passes itself (``TRAINER_REWARD_ARGUMENTS``)."""
+    try:
+        parameters = inspect.signature(func).parameters.values()
+    except (TypeError, ValueError):  # a builtin or extension callable: nothing to read
+        return []
+    named = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return [
+        p.name
+        for p in parameters
+        if p.kind in named and p.default is inspect.Parameter.empty and p.name not in TRAINER_REWARD_ARGUMENTS
+    ]
+
+
+def _prompt_problem(prompt) -> str | None:
+    """Why ``prompt`` is neither a string nor a list of chat messages (``{"role": str, "content": str}``), or
+    None when it is one of them."""
+    if isinstance(prompt, str):
+        return None
+    if not isinstance(prompt, list) or not prompt:
+        return f"is {prompt!r:.80} ({type(prompt).__name__})"
+    for i, message in enumerate(prompt):
+        if not isinstance(message, dict):
+            return f"message {i} is {message!r:.80}, not a dict"
+        for key in ("role", "content"):
+            if not isinstance(message.get(key), str):
+                return f"message {i} has {key!r} {message.get(key)!r:.80}, not a string"
+    return None
+
+
+def check_scoring_inputs(dataset, reward_funcs: Sequence[Callable], prompt_column: str = "prompt", source=None):
+    """Refuse a dataset the scoring would fail on midway, before any model is loaded: a ``prompt_column`` that
+    is missing, a row whose prompt is neither a string nor a list of chat messages ({"role": str, "content":
+    str}), or a reward function's required column (``required_columns``) the dataset lacks. Messages name
+    ``source`` (the file or folder the dataset came from) when given."""
+    name = source or "The dataset"
+    if prompt_column not in dataset.column_names:
+        raise ValueError(f"{name} has no {prompt_column!r} column; its columns are {dataset.column_names}.")
+    for row, prompt in enumerate(dataset[prompt_column]):
+        problem = _prompt_problem(prompt)
+        if problem is not None:
+            raise ValueError(
+                f"{name}, row {row}: the prompt ({prompt_column!r} column) {problem}; it must be a string or a list "
+                'of chat messages {"role": str, "content": str}.'
+            )
+    passed = [c for c in dataset.column_names if c != prompt_column]  # the prompt goes as `prompts`
+    for func in reward_funcs:
+        missing = [c for c in required_columns(func) if c not in passed]
+        if missing:
+            note = f" (the prompt column {prompt_column!r} is passed as `prompts`)" if prompt_column in missing else ""
+            raise ValueError(
+                f"Reward function {function_name(func)} needs the column(s) {missing}, which {name} lacks{note}; "
+                f"its columns are {dataset.column_names}."
+            )
+
+
 def _reward_values(func, completions, ids, columns, expected: int) -> np.ndarray:
     """One reward function's values for a batch, checked: a list of ``expected`` numbers or None (NaN); a
     non-finite value (NaN, +-inf) counts as None, so it is never a success."""
@@ -203,11 +268,12 @@ def score_pass_rate(
     model and sampling, rewards, weights, range, samples, seed) heads the progress file, and a rerun with any
     of them changed is refused, naming the difference.
 
-    A reward value of None, NaN or +-inf is "not scored" for that function; a completion no function scored
-    is not counted; a prompt none of whose completions could be scored fails, naming its row.
+    Prompts that are neither text nor chat messages, and columns a reward function needs that the dataset lacks,
+    are refused before anything is sampled (``check_scoring_inputs``). A reward value of None, NaN or +-inf is
+    "not scored" for that function; a completion no function scored is not counted; a prompt none of whose
+    completions could be scored fails, naming its row.
     """
-    if prompt_column not in dataset.column_names:
-        raise ValueError(f"The dataset has no {prompt_column!r} column; its columns are {dataset.column_names}.")
+    check_scoring_inputs(dataset, reward_funcs, prompt_column)
     if len(dataset) == 0:
         raise ValueError("The dataset has no rows: there is nothing to score.")
     if num_samples < 1 or batch_size < 1:
