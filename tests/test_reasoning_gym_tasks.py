@@ -173,6 +173,8 @@ def test_the_recipe_and_the_command_line_hand_off(tmp_path, capsys):
         ]
     )
     assert "Wrote 8 training and 4 held-out problems" in capsys.readouterr().out
+    made_with = json.loads((tmp_path / "gym" / "tasks.json").read_text())
+    assert made_with["per_level"] == 4 and made_with["held_out_per_level"] == 2 and made_with["answer_format"]
     from datasets import load_dataset
 
     loaded = load_dataset(str(tmp_path / "gym" / "data"))

@@ -250,10 +250,14 @@ def _score_pass_rate(args, dataset):
 
 
 def _reasoning_gym(args) -> None:
+    from importlib.metadata import version
+
     from .files import write_atomic
     from .reasoning_gym_tasks import TaskLevels, build_splits
 
     tasks = [TaskLevels.parse(spec) for spec in args.tasks]
+    if not args.out.strip():
+        raise ValueError("--out is empty: name the folder the dataset goes to.")
     data = Path(args.out) / SCORED_DATA.split("/")[0]
     if data.exists() and not data.is_dir():
         raise ValueError(f"--out {args.out}: {data} is a file, not a folder.")
@@ -267,7 +271,15 @@ def _reasoning_gym(args) -> None:
         partial = target.with_name(f".{target.name}.partial-{os.getpid()}")
         rows.to_parquet(str(partial))
         os.replace(partial, target)
-    write_atomic(data.parent / "tasks.json", json.dumps({"tasks": args.tasks, "seed": args.seed}, indent=2))
+    made_with = {  # what remakes these rows
+        "tasks": args.tasks,
+        "seed": args.seed,
+        "per_level": args.per_level,
+        "held_out_per_level": args.held_out_per_level,
+        "answer_format": args.answer_format,
+        "reasoning_gym": version("reasoning-gym"),
+    }
+    write_atomic(data.parent / "tasks.json", json.dumps(made_with, indent=2))
     levels = ", ".join(f"{t.task} {t.count} levels" for t in tasks)
     print(
         f"Wrote {len(pool)} training and {len(held_out)} held-out problems ({levels}) to {data}\n"
