@@ -330,11 +330,13 @@ def test_the_difficulty_is_not_written_over_a_column_the_data_uses(tmp_path, cap
         ("filtered_disk", "is empty"),  # filtered down to no rows: a data file of none
         ("missing.jsonl", "does not exist"),
         ("./no/such/folder", "does not exist"),
+        ("torn.jsonl", "in row 1"),  # the parser's own error, with its row, not datasets' generic one
     ],
 )
 def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name, problem):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "empty.jsonl").write_text("")
+    (tmp_path / "torn.jsonl").write_text('{"prompt": "a", "row_id": 0}\n{"prompt": "b", "row')
     Dataset.from_dict({"prompt": [], "row_id": []}).save_to_disk(str(tmp_path / "empty_disk"))
     rows(2).filter(lambda row: False).save_to_disk(str(tmp_path / "filtered_disk"))
     with pytest.raises(SystemExit):

@@ -98,7 +98,8 @@ def load_named_dataset(name: str, config: str | None = None, streaming: bool = F
         try:
             return load_dataset(kind, data_files=name)
         except Exception as error:  # datasets' own errors name neither the file nor the line clearly
-            raise ValueError(f"{name} cannot be read as {kind} ({type(error).__name__}: {error}).") from None
+            cause = error.__cause__ or error.__context__ or error  # the parser's own error, with its row
+            raise ValueError(f"{name} cannot be read as {kind} ({type(cause).__name__}: {cause}).") from None
     # a data file's suffix, an explicit path or a deeper path than a hub id's "owner/name": meant as local
     if not path.exists() and (path.suffix in formats or name.startswith((".", "/", "~")) or name.count("/") > 1):
         raise FileNotFoundError(f"{name} does not exist (no such local file or folder).")
