@@ -128,6 +128,11 @@ def resolved_arm(overrides: dict) -> dict:
     return json.loads(json.dumps({k: v for k, v in config.items() if k == "curriculum" or k in read}))
 
 
+def changed_keys(then: dict, now: dict) -> list[str]:
+    """The keys whose values differ between two records (one missing from either counts), sorted."""
+    return sorted(k for k in set(then) | set(now) if then.get(k) != now.get(k))
+
+
 def resolved_belief(arm_config: dict) -> dict | None:
     """The belief settings the trainer resolves for a model-aware arm (``belief_settings``: a setting left None,
     e.g. the peers' strength, becomes its curriculum's default), as JSON stores them; None for other arms. A run
@@ -229,7 +234,7 @@ class RunProgress:
         if not isinstance(saved, dict) or saved.get("identity") != self.identity:
             theirs = saved.get("identity") if isinstance(saved, dict) else None
             theirs = theirs if isinstance(theirs, dict) else {}
-            changed = sorted(k for k in set(theirs) | set(self.identity) if theirs.get(k) != self.identity.get(k))
+            changed = changed_keys(theirs, self.identity)
             raise SystemExit(
                 f"{record} belongs to another run (differs in {changed}); delete {self.folder} to run this one "
                 "from step 0."
@@ -695,7 +700,7 @@ def check_same_start(seed: int, now: dict, runs: list[dict]) -> None:
     for run in runs:
         then = run["curve"][0]
         if then != now:
-            changed = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
+            changed = changed_keys(then, now)
             raise SystemExit(
                 f"seed {seed}: the finished {run['arm']!r} run started from a model scoring "
                 f"{ {k: then.get(k) for k in changed} } on the held-out set at step 0, the model prepared now "
@@ -739,7 +744,7 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
     if not isinstance(saved, dict):
         raise SystemExit(f'{path}, line 1: expected the job record {{"job": {{...}}}}, got {lines[0][:120]!r}.')
     if saved != job:
-        changed = sorted(k for k in set(saved) | set(job) if saved.get(k) != job.get(k))
+        changed = changed_keys(saved, job)
         raise SystemExit(
             f"{path} holds runs of another job (differs in {changed}: {[saved.get(k) for k in changed]} there, "
             f"{[job.get(k) for k in changed]} now). Use another --out, or delete the file to start over."
@@ -774,7 +779,7 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
         then = run.get("belief")
         belief = resolved_belief(now) or {} if now is not None and isinstance(then, dict) else then
         if belief != then:
-            changed = sorted(k for k in set(then) | set(belief) if then.get(k) != belief.get(k))
+            changed = changed_keys(then, belief)
             raise SystemExit(
                 f"{path} holds arm {run['arm']!r} (seed {run['seed']}) run with belief settings "
                 f"{ {k: then.get(k) for k in changed} }, which the arm resolves to "
