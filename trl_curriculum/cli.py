@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -89,6 +88,8 @@ def _load_kwargs(args) -> dict:
 
 
 def _score(args) -> None:
+    from .files import replace_atomically
+
     _method_options(args)
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out {args.out} is a file, not a folder: the scores need a folder of their own.")
@@ -98,10 +99,8 @@ def _score(args) -> None:
     scored = _score_sade(args, dataset) if args.method == "sade" else _score_pass_rate(args, dataset)
     target = Path(args.out) / SCORED_DATA
     target.parent.mkdir(parents=True, exist_ok=True)
-    # Written beside, then renamed: scoring in place (--dataset <out>/data) never sees a half-written file.
-    partial = target.with_name(f".{target.name}.partial-{os.getpid()}")
-    scored.to_parquet(str(partial))
-    os.replace(partial, target)
+    # scoring in place (--dataset <out>/data) never sees a half-written file
+    replace_atomically(target, lambda partial: scored.to_parquet(str(partial)))
     values = scored[args.difficulty_column]
     print(
         f"Scored {len(values)} rows ({args.method}): difficulty mean {sum(values) / len(values):.4f}, "
@@ -252,7 +251,7 @@ def _score_pass_rate(args, dataset):
 def _reasoning_gym(args) -> None:
     from importlib.metadata import version
 
-    from .files import write_atomic
+    from .files import replace_atomically, write_atomic
     from .reasoning_gym_tasks import TaskLevels, build_splits
 
     tasks = [TaskLevels.parse(spec) for spec in args.tasks]
@@ -267,10 +266,7 @@ def _reasoning_gym(args) -> None:
     pool, held_out = build_splits(tasks, args.per_level, args.held_out_per_level, args.seed, args.answer_format)
     data.mkdir(parents=True, exist_ok=True)
     for split, rows in (("train", pool), ("test", held_out)):
-        target = data / f"{split}.parquet"
-        partial = target.with_name(f".{target.name}.partial-{os.getpid()}")
-        rows.to_parquet(str(partial))
-        os.replace(partial, target)
+        replace_atomically(data / f"{split}.parquet", lambda partial, rows=rows: rows.to_parquet(str(partial)))
     made_with = {  # what remakes these rows
         "tasks": args.tasks,
         "seed": args.seed,

@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -29,22 +29,30 @@ def _sync_folder(folder: Path) -> None:
         os.close(descriptor)
 
 
-def write_atomic(path, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` as a whole: into a temporary file beside it, fsynced, then renamed over it."""
+def replace_atomically(path, write: Callable[[Path], object]) -> Path:
+    """Make ``path`` whole or not at all: ``write(partial)`` writes a temporary file beside it, which is fsynced
+    and renamed over ``path``; a failure (or a kill) leaves ``path`` as it was and the temporary file removed."""
     path = Path(path)
     partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    payload = data.encode("utf-8") if isinstance(data, str) else data
     try:
-        with open(partial, "wb") as f:
-            f.write(payload)
-            f.flush()
-            os.fsync(f.fileno())
+        write(partial)
+        descriptor = os.open(partial, os.O_RDONLY)
+        try:
+            os.fsync(descriptor)
+        finally:
+            os.close(descriptor)
         os.replace(partial, path)
     finally:
         if partial.exists():
             partial.unlink()
     _sync_folder(path.parent)
     return path
+
+
+def write_atomic(path, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` as a whole (``replace_atomically``)."""
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    return replace_atomically(path, lambda partial: partial.write_bytes(payload))
 
 
 def cut_torn_tail(path) -> int:
