@@ -776,9 +776,8 @@ def finished_runs(path: Path, job: dict, arm_config, read_only: bool = False) ->
             )
         # the belief a model-aware run resolved (lines older than this record recorded none: the committed
         # campaigns' are pinned by a test)
-        then = run.get("belief")
-        belief = resolved_belief(now) or {} if now is not None and isinstance(then, dict) else then
-        if belief != then:
+        then, belief = run.get("belief"), resolved_belief(now) if now is not None else None
+        if isinstance(then, dict) and isinstance(belief, dict) and belief != then:
             changed = changed_keys(then, belief)
             raise SystemExit(
                 f"{path} holds arm {run['arm']!r} (seed {run['seed']}) run with belief settings "
