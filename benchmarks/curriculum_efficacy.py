@@ -70,14 +70,14 @@ from transformers import TrainerCallback  # noqa: E402
 from transformers.trainer_callback import PrinterCallback, ProgressCallback  # noqa: E402
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer  # noqa: E402
-from trl_curriculum.files import append_line, cut_torn_tail, locked, write_atomic  # noqa: E402
-from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
-from trl_curriculum.trainer import (  # noqa: E402
+from trl_curriculum.config import (  # noqa: E402
     CURRICULUM_SETTINGS,
     MODEL_AWARE,
     belief_settings,
     update_delay_steps,
 )
+from trl_curriculum.files import append_line, cut_torn_tail, locked, write_atomic  # noqa: E402
+from trl_curriculum.precision import cpu_has_native_bf16  # noqa: E402
 
 BASE_ARMS = {
     "none": {"curriculum": "none"},  # TRL's own sampler: a fresh permutation of the pool every epoch

@@ -31,8 +31,8 @@ from trl_curriculum import (
     UniformSampler,
 )
 from trl_curriculum.belief import PassRateBelief
+from trl_curriculum.config import default_belief_settings
 from trl_curriculum.model_aware import LearnabilitySampler, ThompsonSampler
-from trl_curriculum.trainer import default_belief_settings
 
 UNIQUE, GENERATIONS = 8, 4
 

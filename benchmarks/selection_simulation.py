@@ -36,10 +36,10 @@ import numpy as np
 
 from trl_curriculum import CurriculumGRPOConfig
 from trl_curriculum.belief import PassRateBelief
+from trl_curriculum.config import default_belief_settings
 from trl_curriculum.layout import ChunkLayout
 from trl_curriculum.model_aware import LearnabilitySampler, ThompsonSampler
 from trl_curriculum.samplers import UniformSampler
-from trl_curriculum.trainer import default_belief_settings
 
 GROUP = 8
 DELAY = 2  # the trainer's default curriculum_update_delay_steps

@@ -461,7 +461,7 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
     assert arm_config("learnability-decay-0.5")["curriculum_posterior_decay"] == 0.5
     # a run records peer strength None, which the trainer resolves per curriculum: the committed runs ran with
     # thompson 8 and learnability 0, so a change there must pin the campaign's arms as the decay is pinned
-    from trl_curriculum.trainer import belief_settings
+    from trl_curriculum.config import belief_settings
 
     for run in runs:
         if run["arm_config"]["curriculum"] in ("learnability", "thompson"):

@@ -1,5 +1,6 @@
 """trl-curriculum: curriculum sampling (SA-GCS, adaptive and baselines) inside TRL's GRPO and RLOO trainers."""
 
+from .config import CurriculumArguments, CurriculumGRPOConfig, CurriculumRLOOConfig
 from .layout import ChunkLayout
 from .samplers import (
     AdaptiveCurriculumSampler,
@@ -9,13 +10,7 @@ from .samplers import (
     NaiveCurriculumSampler,
     UniformSampler,
 )
-from .trainer import (
-    CurriculumArguments,
-    CurriculumGRPOConfig,
-    CurriculumGRPOTrainer,
-    CurriculumRLOOConfig,
-    CurriculumRLOOTrainer,
-)
+from .trainer import CurriculumGRPOTrainer, CurriculumRLOOTrainer
 
 __version__ = "0.1.0"
 

@@ -174,7 +174,7 @@ def run(argv: list[str]):
     from trl import DatasetMixtureConfig, ModelConfig, TrlParser
     from trl.scripts.grpo import GRPOScriptArguments
 
-    from .trainer import CurriculumGRPOConfig
+    from .config import CurriculumGRPOConfig
 
     # What to train and on what is checked first, from the flags and any --config YAML, before the training
     # config is built (whose own checks, e.g. bf16 without a GPU, would otherwise speak first).
