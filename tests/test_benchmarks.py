@@ -16,6 +16,12 @@ import pytest
 ROOT = Path(__file__).parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import efficacy_arms  # noqa: E402
+import efficacy_runs  # noqa: E402
+import efficacy_settings  # noqa: E402
+
+from trl_curriculum import config  # noqa: E402
+
 
 def test_curriculum_efficacy_quick(tmp_path):
     result = subprocess.run(
@@ -37,49 +43,46 @@ def test_curriculum_efficacy_quick(tmp_path):
 
 
 def test_the_runs_file_is_resumed_only_for_the_same_job_and_arm_settings(tmp_path):
-    efficacy = pytest.importorskip("curriculum_efficacy")
     path, job = tmp_path / "runs.jsonl", {"setting": "smollm2-warm", "steps": 40}
     arms = {"thompson": {"curriculum": "thompson", "curriculum_prior_strength": 2.0}}
-    assert efficacy.finished_runs(path, job, arms.get) == []  # a new file, headed by the job
+    assert efficacy_runs.finished_runs(path, job, arms.get) == []  # a new file, headed by the job
     with open(path, "a") as f:
         f.write(json.dumps({"arm": "thompson", "arm_config": arms["thompson"], "seed": 0}) + "\n")
-    assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get)] == [0]
+    assert [r["seed"] for r in efficacy_runs.finished_runs(path, job, arms.get)] == [0]
     with pytest.raises(SystemExit, match="differs in \\['steps'\\]"):
-        efficacy.finished_runs(path, {**job, "steps": 50}, arms.get)
+        efficacy_runs.finished_runs(path, {**job, "steps": 50}, arms.get)
     changed = {"thompson": {"curriculum": "thompson", "curriculum_prior_strength": 3.0}}
     with pytest.raises(SystemExit, match="arm 'thompson' \\(seed 0\\) run with .*2.0.* now .*3.0"):
-        efficacy.finished_runs(path, job, changed.get)
+        efficacy_runs.finished_runs(path, job, changed.get)
 
 
 def test_a_torn_last_run_is_cut_off_and_no_run_counts_twice(tmp_path):
-    efficacy = pytest.importorskip("curriculum_efficacy")
     from trl_curriculum.files import append_line
 
     path, job = tmp_path / "runs.jsonl", {"setting": "smollm2-warm", "steps": 100}
     arms = {"uniform": {"curriculum": "uniform"}}
-    efficacy.finished_runs(path, job, arms.get)
+    efficacy_runs.finished_runs(path, job, arms.get)
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 0}))
     with open(path, "a") as f:
         f.write('{"arm": "uniform", "arm_config": {"curr')  # killed while the next run was written
     being_written = path.read_bytes()  # a report beside a running campaign: reads the finished lines, cuts nothing
-    assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get, read_only=True)] == [0]
+    assert [r["seed"] for r in efficacy_runs.finished_runs(path, job, arms.get, read_only=True)] == [0]
     assert path.read_bytes() == being_written
-    assert efficacy.finished_runs(tmp_path / "none-yet.jsonl", job, arms.get, read_only=True) == []
+    assert efficacy_runs.finished_runs(tmp_path / "none-yet.jsonl", job, arms.get, read_only=True) == []
     assert not (tmp_path / "none-yet.jsonl").exists()
-    assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get)] == [0]
+    assert [r["seed"] for r in efficacy_runs.finished_runs(path, job, arms.get)] == [0]
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 1}))
     append_line(path, json.dumps({"arm": "uniform", "arm_config": arms["uniform"], "seed": 1}))  # twice
-    assert [r["seed"] for r in efficacy.finished_runs(path, job, arms.get)] == [0, 1]
+    assert [r["seed"] for r in efficacy_runs.finished_runs(path, job, arms.get)] == [0, 1]
     assert all(json.loads(line) for line in path.read_text().splitlines())  # no run glued to a fragment
     path.write_text("")  # an empty file: a new job
-    assert efficacy.finished_runs(path, job, arms.get) == [] and json.loads(path.read_text()) == {"job": job}
+    assert efficacy_runs.finished_runs(path, job, arms.get) == [] and json.loads(path.read_text()) == {"job": job}
     path.write_text("not a header\n")
     with pytest.raises(SystemExit, match="line 1: expected the job record"):
-        efficacy.finished_runs(path, job, arms.get)
+        efficacy_runs.finished_runs(path, job, arms.get)
 
 
 def test_copies_side_by_side_share_the_runs_and_a_dead_copy_s_run_is_taken_over(tmp_path):
-    efficacy = pytest.importorskip("curriculum_efficacy")
     from trl_curriculum.files import locked
 
     order = [(0, "none"), (0, "uniform"), (1, "none"), (1, "uniform")]
@@ -93,7 +96,7 @@ def test_copies_side_by_side_share_the_runs_and_a_dead_copy_s_run_is_taken_over(
     try:
         assert holder.stdout.readline().strip() == "held"
         claimed = []
-        for arm, seed, finished in efficacy.claimed_runs(order, tmp_path, lambda: runs):
+        for arm, seed, finished in efficacy_runs.claimed_runs(order, tmp_path, lambda: runs):
             assert finished is runs
             with locked(tmp_path / f"{arm}-{seed}.lock", wait=False) as other:
                 assert not other  # held while it trains: a second copy reaching it now passes it over
@@ -107,16 +110,15 @@ def test_copies_side_by_side_share_the_runs_and_a_dead_copy_s_run_is_taken_over(
         holder.wait()
     # a passed-over run its copy finishes meanwhile is waited for, then skipped
     with locked(tmp_path / "none-0.lock"):
-        claims = efficacy.claimed_runs(order[:2], tmp_path, lambda: runs)
+        claims = efficacy_runs.claimed_runs(order[:2], tmp_path, lambda: runs)
         assert next(claims)[:2] == ("uniform", 0)
         runs.append({"arm": "none", "seed": 0})
     assert list(claims) == []
     # no lock folder (the smoke run keeps no runs file): every unfinished run, in order
-    assert [(s, a) for a, s, _ in efficacy.claimed_runs(order, None, lambda: runs[:1])] == order[:3]
+    assert [(s, a) for a, s, _ in efficacy_runs.claimed_runs(order, None, lambda: runs[:1])] == order[:3]
 
 
 def test_a_finished_run_is_recorded_after_a_torn_line_and_only_from_its_seed_s_start(tmp_path):
-    efficacy = pytest.importorskip("curriculum_efficacy")
     path, lock, job = tmp_path / "runs.jsonl", tmp_path / "runs.lock", {"setting": "smollm2-warm"}
     arms = {arm: {"curriculum": arm} for arm in ("none", "uniform", "thompson")}
     start = {"step": 0, "reward": 0.26}
@@ -124,16 +126,16 @@ def test_a_finished_run_is_recorded_after_a_torn_line_and_only_from_its_seed_s_s
     def run(arm, first=start):
         return {"arm": arm, "arm_config": arms[arm], "seed": 0, "curve": [first, {"step": 10, "reward": 0.4}]}
 
-    efficacy.finished_runs(path, job, arms.get)
+    efficacy_runs.finished_runs(path, job, arms.get)
     with open(path, "a") as f:
         f.write('{"arm": "none", "se')  # another copy killed while it wrote its line
-    assert efficacy.record_run(path, lock, job, arms.get, run("uniform"))
-    assert [r["arm"] for r in efficacy.finished_runs(path, job, arms.get)] == ["uniform"]
+    assert efficacy_runs.record_run(path, lock, job, arms.get, run("uniform"))
+    assert [r["arm"] for r in efficacy_runs.finished_runs(path, job, arms.get)] == ["uniform"]
     assert all(json.loads(line) for line in path.read_text().splitlines())  # nothing glued to the fragment
-    assert not efficacy.record_run(path, lock, job, arms.get, run("uniform"))  # held already: not twice
+    assert not efficacy_runs.record_run(path, lock, job, arms.get, run("uniform"))  # held already: not twice
     # two copies started the seed's arms at once: the second to finish is checked against the first
     with pytest.raises(SystemExit, match="not the same starting model"):
-        efficacy.record_run(path, lock, job, arms.get, run("thompson", {"step": 0, "reward": 0.3}))
+        efficacy_runs.record_run(path, lock, job, arms.get, run("thompson", {"step": 0, "reward": 0.3}))
     assert len(path.read_text().splitlines()) == 2
 
 
@@ -166,7 +168,7 @@ def route_trial(tmp_path):
         pool=120, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
         prompts_per_step=8, generations=8, device="cpu", bf16=True,
     )  # fmt: skip
-    setting = efficacy.SETTINGS["balanced"]("balanced", args)
+    setting = efficacy_settings.SETTINGS["balanced"]("balanced", args)
     return efficacy, args, setting, setting.prepare(0, tmp_path)
 
 
@@ -189,10 +191,10 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     with monkeypatch.context() as patched:
         patched.setattr(efficacy.HeldOut, "on_step_begin", killed, raising=False)
         with pytest.raises(KeyboardInterrupt):
-            efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
+            efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy_runs.RunProgress(folder, identity))
     assert [p.name for p in folder.glob("checkpoint-*")] == ["checkpoint-20"]  # the trainer keeps the last one
     assert (folder / "progress-20.json").exists()
-    progress = efficacy.RunProgress(folder, identity)
+    progress = efficacy_runs.RunProgress(folder, identity)
     assert progress.checkpoint == folder / "checkpoint-20" and [c["step"] for c in progress.curve] == [0, 10, 20]
     capsys.readouterr()
     resumed = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, progress)
@@ -202,17 +204,17 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     for key in measured:  # the held-out scores, every group's prompt and rewards, the trainer's own log
         assert resumed[key] == whole[key], key
     # killed after its last checkpoint, before its line was written: nothing is trained again, nothing changes
-    finished = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy.RunProgress(folder, identity))
+    finished = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy_runs.RunProgress(folder, identity))
     assert all(finished[key] == whole[key] for key in measured)
     with pytest.raises(SystemExit, match="belongs to another run \\(differs in \\['seed'\\]\\)"):
-        efficacy.RunProgress(folder, {**identity, "seed": 1})
+        efficacy_runs.RunProgress(folder, {**identity, "seed": 1})
     record = json.loads((folder / "progress-30.json").read_text())
     (folder / "progress-30.json").write_text(json.dumps({**record, "curve": record["curve"][:-1]}))
     with pytest.raises(SystemExit, match="progress-30.json: expected the held-out curve through step 30"):
-        efficacy.RunProgress(folder, identity)
+        efficacy_runs.RunProgress(folder, identity)
     (folder / "checkpoint-30" / "trainer_state.json").write_text('{"global_st')  # torn while saved
     (folder / "progress-30.json").unlink()  # a checkpoint without a usable state or record: cleared
-    assert efficacy.RunProgress(folder, identity).checkpoint is None and not folder.exists()
+    assert efficacy_runs.RunProgress(folder, identity).checkpoint is None and not folder.exists()
 
 
 def efficacy_run(arm, seed, rewards, *, scoring=0, zero=(0.5, 0.5)):
@@ -394,13 +396,12 @@ def _alive(pid: int) -> bool:
 
 
 def test_a_seed_resumes_only_from_a_model_that_starts_where_its_finished_runs_started():
-    efficacy = pytest.importorskip("curriculum_efficacy")
     start = {"step": 0, "reward": 0.25, "level0_accuracy": 0.5}
     runs = [{"arm": "none", "curve": [dict(start), {"step": 10, "reward": 0.4}]}]
-    efficacy.check_same_start(1, dict(start), runs)
-    efficacy.check_same_start(1, {"step": 0, "reward": 0.9}, [])  # nothing finished: nothing to be paired with
+    efficacy_runs.check_same_start(1, dict(start), runs)
+    efficacy_runs.check_same_start(1, {"step": 0, "reward": 0.9}, [])  # nothing finished: nothing to be paired with
     with pytest.raises(SystemExit, match="seed 1: the finished 'none' run .*'level0_accuracy': 0.5.*0.4"):
-        efficacy.check_same_start(1, {**start, "level0_accuracy": 0.4}, runs)
+        efficacy_runs.check_same_start(1, {**start, "level0_accuracy": 0.4}, runs)
 
 
 def test_a_real_model_bf16_job_is_refused_on_a_cpu_without_native_bfloat16(monkeypatch):
@@ -430,7 +431,7 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
         pool_per_level=2, held_out_per_level=1, lr=None, steps=2, eval_every=1, prompts_per_step=2, generations=2,
         device="cpu", bf16=False,
     )  # fmt: skip
-    setting = efficacy.SETTINGS["reasoning-gym"]("reasoning-gym", args)
+    setting = efficacy_settings.SETTINGS["reasoning-gym"]("reasoning-gym", args)
     assert setting.job()["model"] == "tiny"
     trial = setting.prepare(0, tmp_path)
     assert len(trial["pool"]) == 8 and set(trial["pool"]["level"]) == {0, 1, 2, 3}  # 4 levels x 2 prompts
@@ -447,15 +448,14 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
 def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
     """A changed default must not silently unpair a campaign across sessions: every finished run's recorded arm is
     the arm the setting builds today (the model-aware arms begun with per-visit decay 1 keep it)."""
-    efficacy = pytest.importorskip("curriculum_efficacy")
     path = ROOT / "benchmarks" / "results" / f"{stem}.runs.jsonl"
     job = json.loads(path.read_text().splitlines()[0])["job"]
-    setting = object.__new__(efficacy.WarmSumsSetting)  # its arms need no model
+    setting = object.__new__(efficacy_settings.WarmSumsSetting)  # its arms need no model
 
     def arm_config(arm):
-        return efficacy.resolved_arm(setting.arm_overrides(arm))
+        return efficacy_arms.resolved_arm(setting.arm_overrides(arm))
 
-    runs = efficacy.finished_runs(path, job, arm_config, read_only=True)
+    runs = efficacy_runs.finished_runs(path, job, arm_config, read_only=True)
     assert {"learnability", "thompson"} <= {run["arm"] for run in runs}
     assert arm_config("learnability")["curriculum_posterior_decay"] == 1.0
     assert arm_config("learnability-decay-0.5")["curriculum_posterior_decay"] == 0.5
@@ -465,26 +465,24 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
 
     for run in runs:
         if run["arm_config"]["curriculum"] in ("learnability", "thompson"):
-            fields = SimpleNamespace(**{**efficacy.CURRICULUM_DEFAULTS, **arm_config(run["arm"])})
+            fields = SimpleNamespace(**{**efficacy_arms.CURRICULUM_DEFAULTS, **arm_config(run["arm"])})
             now = belief_settings(fields, run["arm_config"]["curriculum"])
             assert now["peer_strength"] == {"thompson": 8.0, "learnability": 0.0}[run["arm_config"]["curriculum"]]
 
 
 def test_a_campaign_trains_its_deferred_arms_only_after_every_seed_of_the_others():
-    efficacy = pytest.importorskip("curriculum_efficacy")
-    order = efficacy.run_order(("none", "old", "new"), ("old",), 2, {("new", 0)})
+    order = efficacy_runs.run_order(("none", "old", "new"), ("old",), 2, {("new", 0)})
     assert order == [(0, "none"), (1, "none"), (1, "new"), (0, "old"), (1, "old")]
-    assert efficacy.run_order(("none", "new"), (), 2, set()) == [(0, "none"), (0, "new"), (1, "none"), (1, "new")]
+    assert efficacy_runs.run_order(("none", "new"), (), 2, set()) == [(0, "none"), (0, "new"), (1, "none"), (1, "new")]
 
 
 def test_the_real_model_campaign_s_main_arms_are_today_s_model_aware_curricula_with_and_without_the_column():
     """What a user gets by default is what the campaign measures first: its arms not deferred run the trainer's
     defaults (the decay-1 arms it began with wait for the budget)."""
-    efficacy = pytest.importorskip("curriculum_efficacy")
-    setting = object.__new__(efficacy.WarmSumsSetting)
+    setting = object.__new__(efficacy_settings.WarmSumsSetting)
     main_arms = [a for a in setting.model_aware_arms if a not in setting.deferred_arms]
-    configs = [efficacy.resolved_arm(setting.arm_overrides(a)) for a in main_arms]
-    default_decay = efficacy.CURRICULUM_DEFAULTS["curriculum_posterior_decay"]
+    configs = [efficacy_arms.resolved_arm(setting.arm_overrides(a)) for a in main_arms]
+    default_decay = efficacy_arms.CURRICULUM_DEFAULTS["curriculum_posterior_decay"]
     assert all(c["curriculum_posterior_decay"] == default_decay for c in configs)
     assert {(c["curriculum"], c["difficulty_column"]) for c in configs} == {
         (curriculum, column) for curriculum in ("learnability", "thompson") for column in ("difficulty", None)
@@ -495,17 +493,16 @@ def test_the_real_model_campaign_s_main_arms_are_today_s_model_aware_curricula_w
 def test_a_run_s_resolved_belief_settings_are_checked_on_resume(tmp_path, monkeypatch):
     """A setting the trainer resolves per curriculum (peer strength None) is recorded as it resolved: a changed
     per-curriculum default refuses the runs file, though the arm's own settings are unchanged."""
-    efficacy = pytest.importorskip("curriculum_efficacy")
     path, job = tmp_path / "runs.jsonl", {"setting": "smollm2-warm"}
     arms = {"thompson": {"curriculum": "thompson"}, "none": {"curriculum": "none"}}
-    efficacy.finished_runs(path, job, arms.get)
+    efficacy_runs.finished_runs(path, job, arms.get)
     with open(path, "a") as f:
         for arm in arms:
-            line = {"arm": arm, "arm_config": arms[arm], "belief": efficacy.resolved_belief(arms[arm]), "seed": 0}
+            line = {"arm": arm, "arm_config": arms[arm], "belief": efficacy_arms.resolved_belief(arms[arm]), "seed": 0}
             f.write(json.dumps(line) + "\n")
-    assert efficacy.resolved_belief(arms["thompson"])["peer_strength"] == 8.0
-    assert efficacy.resolved_belief(arms["none"]) is None
-    assert len(efficacy.finished_runs(path, job, arms.get)) == 2
-    monkeypatch.setitem(efficacy.belief_settings.__globals__["PEER_STRENGTH_DEFAULTS"], "thompson", 4.0)
+    assert efficacy_arms.resolved_belief(arms["thompson"])["peer_strength"] == 8.0
+    assert efficacy_arms.resolved_belief(arms["none"]) is None
+    assert len(efficacy_runs.finished_runs(path, job, arms.get)) == 2
+    monkeypatch.setitem(config.PEER_STRENGTH_DEFAULTS, "thompson", 4.0)
     with pytest.raises(SystemExit, match="'thompson' \\(seed 0\\) run with belief settings \\{'peer_strength': 8.0"):
-        efficacy.finished_runs(path, job, arms.get)
+        efficacy_runs.finished_runs(path, job, arms.get)
