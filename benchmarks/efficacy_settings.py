@@ -249,15 +249,15 @@ class ReasoningGymSetting:
     def prepare(self, seed: int, workdir: Path) -> dict:
         from transformers import AutoModelForCausalLM
 
-        from trl_curriculum.reasoning_gym_tasks import build_splits, held_out_accuracy, reasoning_gym_reward
+        from trl_curriculum.reasoning_gym_tasks import build_splits, held_out_scores, reasoning_gym_reward
 
         args, tokenizer = self.args, self.tokenizer
         pool, held_out = build_splits(self.specs, args.pool_per_level, args.held_out_per_level, seed=seed)
         levels = sorted(set(held_out["level"]))
 
         def score(model):
-            scores = held_out_accuracy(model, tokenizer, held_out, self.completion_tokens)
-            out = {"reward": scores["all"], "success": scores["all"]}
+            scores = held_out_scores(model, tokenizer, held_out, self.completion_tokens)
+            out = {"reward": scores["all"], "success": scores["all exact"]}  # the verifiers' mean, exact answers
             for level in levels:
                 out[f"level{level}_accuracy"] = scores[f"{held_out['task'][0]} level {level}"]
             out["hard_reward"] = out[f"level{levels[-1]}_accuracy"]

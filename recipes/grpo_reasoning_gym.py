@@ -15,7 +15,8 @@ Each ``--tasks`` entry is ``task:attribute=first-last[,attribute=first-last]``
 (``trl_curriculum.reasoning_gym_tasks``): the pool holds ``--per_level`` problems of every level, the held-out set
 ``--held_out_per_level`` others, the ``difficulty`` column is each row's level on its task's [0, 1] axis, and the
 task column is ``task`` (what ``curriculum="levelup"`` reads). The reward is the tasks' own verifiers on the
-answer read from the completion. Held-out accuracy (greedy) is printed per level before and after training. The
+answer read from the completion. The held-out score (greedy; the verifiers' mean, and the share of exact answers)
+is printed per level before and after training. The
 same dataset for TRL's own script or ``trl-curriculum grpo``: ``trl-curriculum reasoning-gym --tasks ... --out
 DIR``.
 """
@@ -31,7 +32,7 @@ from trl import ModelConfig, TrlParser
 
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
 from trl_curriculum.cli_args import run_script  # noqa: E402
-from trl_curriculum.reasoning_gym_tasks import TaskLevels, build_splits, held_out_accuracy, reasoning_gym_reward
+from trl_curriculum.reasoning_gym_tasks import TaskLevels, build_splits, held_out_scores, reasoning_gym_reward
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "tiny-cpu" / "grpo" / "config_reasoning_gym.yaml"
 
@@ -84,7 +85,7 @@ def main(task_args, training_args, model_args):
         tokenizer = AutoTokenizer.from_pretrained(model_args.model_name_or_path)
         model = AutoModelForCausalLM.from_pretrained(model_args.model_name_or_path)
     budget = training_args.max_completion_length
-    before = held_out_accuracy(model, tokenizer, held_out, budget) if len(held_out) else None
+    before = held_out_scores(model, tokenizer, held_out, budget) if len(held_out) else None
     trainer = CurriculumGRPOTrainer(
         model=model,
         args=training_args,
@@ -99,10 +100,11 @@ def main(task_args, training_args, model_args):
         f"curriculum={training_args.curriculum!r}; saved to {training_args.output_dir}"
     )
     if before is not None:
-        after = held_out_accuracy(trainer.model, tokenizer, held_out, budget)
-        print("held-out accuracy (greedy), before -> after:")
-        for key in before:
-            print(f"  {key}: {before[key]:.3f} -> {after[key]:.3f}")
+        after = held_out_scores(trainer.model, tokenizer, held_out, budget)
+        print("held-out score (greedy; the verifiers' mean, exact answers' share), before -> after:")
+        for key in (k for k in before if not k.endswith(" exact")):
+            exact = f"{key} exact"
+            print(f"  {key}: {before[key]:.3f} -> {after[key]:.3f} (exact {before[exact]:.3f} -> {after[exact]:.3f})")
     return trainer
 
 

@@ -442,6 +442,7 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
     # what the report assumes of the lines recorded before they held their delay (this benchmark's configuration)
     assert result["update_delay_steps"] == pytest.importorskip("efficacy_report").RECORDED_BEFORE_DELAY_STEPS
     assert all(0.0 <= point["reward"] <= 1.0 for point in result["curve"])
+    assert all(point["success"] <= point["reward"] for point in result["curve"])  # exact answers within the score
 
 
 @pytest.mark.parametrize("stem", ["curriculum_efficacy_smollm2_warm", "curriculum_efficacy_smollm2_warm_fp32"])

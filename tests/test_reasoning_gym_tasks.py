@@ -16,7 +16,13 @@ from factory import grpo_trainer
 pytest.importorskip("reasoning_gym")
 
 from trl_curriculum.cli import main as cli_main  # noqa: E402
-from trl_curriculum.reasoning_gym_tasks import TaskLevels, build_splits, read_answer, reasoning_gym_reward  # noqa: E402
+from trl_curriculum.reasoning_gym_tasks import (  # noqa: E402
+    TaskLevels,
+    build_splits,
+    read_answer,
+    reasoning_gym_reward,
+    scores_by_level,
+)
 
 ROOT = Path(__file__).parent.parent
 
@@ -84,6 +90,20 @@ def test_the_verifier_scores_what_the_completion_answers():
     cols = {k: tagged[k] for k in tagged.column_names if k != "prompt"}
     answers = [f"<think>{int(a) + 5}</think><answer> {a} </answer>" for a in tagged["answer"]]
     assert reasoning_gym_reward(answers, **cols) == [1.0, 1.0]
+
+
+def test_held_out_scores_keep_partial_credit_apart_from_exact_answers():
+    """chain_sum gives partial credit to an answer holding the oracle's digits (12 for 120 scores 2/3): the mean
+    score counts it, the exact share does not."""
+    _, held = build_splits([TaskLevels.parse("chain_sum:num_digits=0-1")], per_level=1, held_out_per_level=4, seed=3)
+    levels = np.asarray(held["level"])
+    texts = [a if lv == 0 else a + "0" for a, lv in zip(held["answer"], levels)]  # level 1: the oracle, one digit on
+    partial = reasoning_gym_reward(texts, **{k: held[k] for k in held.column_names if k != "prompt"})
+    scores = scores_by_level(texts, held)
+    assert scores["chain_sum level 0"] == scores["chain_sum level 0 exact"] == 1.0
+    assert scores["chain_sum level 1 exact"] == 0.0 and 0.0 < scores["chain_sum level 1"] < 1.0
+    assert scores["chain_sum level 1"] == pytest.approx(np.mean([r for r, lv in zip(partial, levels) if lv == 1]))
+    assert scores["all exact"] == 0.5 and scores["all"] == pytest.approx(np.mean(partial))
 
 
 @pytest.mark.parametrize(

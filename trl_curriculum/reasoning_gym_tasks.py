@@ -359,10 +359,10 @@ def reasoning_gym_reward(
     return rewards
 
 
-def held_out_accuracy(model, tokenizer, dataset, max_new_tokens: int, batch_size: int = 32) -> dict[str, float]:
-    """Mean verifier score of greedy completions on ``dataset`` (a split ``build_splits`` made): ``all``, and per
-    ``task level``."""
-    import numpy as np
+def held_out_scores(model, tokenizer, dataset, max_new_tokens: int, batch_size: int = 32) -> dict[str, float]:
+    """Greedy completions on ``dataset`` (a split ``build_splits`` made), scored by the tasks' verifiers: ``all``
+    and each ``<task> level <level>`` is the mean score (the verifiers' partial credit included), the same keys
+    ending in `` exact`` the share of completions the verifier scores 1 (exact answers)."""
     import torch
 
     chats = [tokenizer.apply_chat_template(p, add_generation_prompt=True, tokenize=False) for p in dataset["prompt"]]
@@ -383,10 +383,18 @@ def held_out_accuracy(model, tokenizer, dataset, max_new_tokens: int, batch_size
     finally:
         tokenizer.padding_side = side
         model.train(was_training)
+    return scores_by_level(texts, dataset)
+
+
+def scores_by_level(completions: list[str], dataset) -> dict[str, float]:
+    """``held_out_scores``' figures for ``completions``, one per row of ``dataset``, in its order."""
+    import numpy as np
+
     columns = {k: dataset[k] for k in dataset.column_names if k != "prompt"}
-    scores = np.asarray(reasoning_gym_reward(texts, **columns))
-    out = {"all": float(scores.mean())}
-    keys = [f"{t} level {lv}" for t, lv in zip(dataset["task"], dataset["level"])]
-    for key in dict.fromkeys(keys):
-        out[key] = float(scores[[k == key for k in keys]].mean())
+    scores = np.asarray(reasoning_gym_reward(completions, **columns))
+    keys = np.asarray([f"{t} level {lv}" for t, lv in zip(dataset["task"], dataset["level"])])
+    out = {}
+    for key in ["all", *dict.fromkeys(keys)]:
+        chosen = scores if key == "all" else scores[keys == key]
+        out[key], out[f"{key} exact"] = float(chosen.mean()), float((chosen >= 1.0).mean())
     return out
