@@ -206,6 +206,9 @@ def test_the_recipe_and_the_command_line_hand_off(tmp_path, capsys):
     assert "already holds a dataset" in capsys.readouterr().err
     cli_main([*again, "--per_level", "2", "--held_out_per_level", "1", "--overwrite"])
     assert "Wrote 6 training" in capsys.readouterr().out
+    cli_main([*again, "--per_level", "2", "--held_out_per_level", "0", "--overwrite"])  # no held-out split
+    assert "Wrote 6 training and 0 held-out problems" in capsys.readouterr().out
+    assert set(load_dataset(str(tmp_path / "gym" / "data"))) == {"train"}  # the earlier job's test split is gone
 
 
 def test_a_task_named_twice_is_refused_not_merged():

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from .cli_args import REFUSALS, CommandParser, add_command, positive_float, positive_int, unit_float
+from .cli_args import REFUSALS, CommandParser, add_command, non_negative_int, positive_float, positive_int, unit_float
 from .difficulty.attention import LAYER_FUSIONS
 from .difficulty.scorer import SADE_FEATURE_ID, SADE_PROTOCOLS
 from .scales import DIFFICULTY_SCALES, PASS_RATE_FEATURE_ID
@@ -266,7 +266,10 @@ def _reasoning_gym(args) -> None:
     pool, held_out = build_splits(tasks, args.per_level, args.held_out_per_level, args.seed, args.answer_format)
     data.mkdir(parents=True, exist_ok=True)
     for split, rows in (("train", pool), ("test", held_out)):
-        replace_atomically(data / f"{split}.parquet", lambda partial, rows=rows: rows.to_parquet(str(partial)))
+        if len(rows):
+            replace_atomically(data / f"{split}.parquet", lambda partial, rows=rows: rows.to_parquet(str(partial)))
+        else:  # no held-out split: an earlier job's (replaced under --overwrite) must not be read as this one's
+            (data / f"{split}.parquet").unlink(missing_ok=True)
     made_with = {  # what remakes these rows
         "tasks": args.tasks,
         "seed": args.seed,
@@ -488,7 +491,10 @@ def parser() -> CommandParser:
     gym.add_argument("--out", required=True, help="output directory: data/train.parquet and data/test.parquet")
     gym.add_argument("--per_level", type=positive_int, default=50, help="training problems per level (default: 50)")
     gym.add_argument(
-        "--held_out_per_level", type=positive_int, default=20, help="held-out problems per level (default: 20)"
+        "--held_out_per_level",
+        type=non_negative_int,
+        default=20,
+        help="held-out problems per level (default: 20; 0: no held-out split)",
     )
     gym.add_argument("--seed", type=int, default=0, help="seed of the problems (default: 0)")
     gym.add_argument(
