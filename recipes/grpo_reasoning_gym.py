@@ -16,9 +16,8 @@ Each ``--tasks`` entry is ``task:attribute=first-last[,attribute=first-last]``
 ``--held_out_per_level`` others, the ``difficulty`` column is each row's level on its task's [0, 1] axis, and the
 task column is ``task`` (what ``curriculum="levelup"`` reads). The reward is the tasks' own verifiers on the
 answer read from the completion. The held-out score (greedy; the verifiers' mean, and the share of exact answers)
-is printed per level before and after training. The
-same dataset for TRL's own script or ``trl-curriculum grpo``: ``trl-curriculum reasoning-gym --tasks ... --out
-DIR``.
+is printed per level before and after training. The same dataset for TRL's own script or ``trl-curriculum grpo``:
+``trl-curriculum reasoning-gym --tasks ... --out DIR``.
 """
 
 from __future__ import annotations
