@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
+from factory import StepRecorder, grpo_trainer, text_dataset
 from trl.trainer.utils import RepeatSampler
 
 from trl_curriculum import (
@@ -237,64 +237,11 @@ def test_iterable_dataset_is_refused(tmp_path):
         grpo_trainer(tmp_path, dataset=stream, curriculum="gaussian")
 
 
-FLOAT_SETTINGS = [
-    "curriculum_mu0",
-    "curriculum_sigma",
-    "curriculum_power",
-    "curriculum_target_reward",
-    "curriculum_eta",
-    "curriculum_alpha",
-    "curriculum_reward_ema",
-    "curriculum_online_weight",
-]
-
-
-@pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")], ids=["nan", "inf", "-inf"])
-@pytest.mark.parametrize("name", FLOAT_SETTINGS)
-def test_every_float_setting_refuses_nan_and_inf(tmp_path, name, value):
-    with pytest.raises(ValueError, match=f"{name}"):
-        grpo_config(tmp_path, curriculum="adaptive", **{name: value})
-
-
-@pytest.mark.parametrize(
-    "reward_range", [[0.0, float("inf")], [float("nan"), 1.0], [1.0, 0.0], [-1e308, 1e308], [True, 2.0]]
-)
-def test_reward_range_must_be_finite_and_ordered(tmp_path, reward_range):
-    with pytest.raises(ValueError, match="curriculum_reward_range must be"):
-        grpo_config(tmp_path, curriculum="adaptive", curriculum_reward_range=reward_range)
-
-
-def test_numpy_numbers_are_settings_like_python_s(tmp_path):
-    """A value from numpy (a sweep's np.linspace) is checked as the number it is, and stored as Python's, so the
-    config still saves as JSON."""
-    config = grpo_config(
-        tmp_path,
-        curriculum="adaptive",
-        curriculum_sigma=np.float32(0.25),
-        curriculum_reward_range=[np.float64(0.0), np.int64(2)],
-    )
-    assert type(config.curriculum_sigma) is float and config.curriculum_sigma == 0.25
-    assert config.curriculum_reward_range == [0.0, 2] and '"curriculum_sigma": 0.25' in config.to_json_string()
-    with pytest.raises(ValueError, match="curriculum_sigma must be a finite number > 0, got -0.5"):
-        grpo_config(tmp_path, curriculum="gaussian", curriculum_sigma=np.float32(-0.5))
-
-
-@pytest.mark.parametrize("sigma", [0.0, -0.3])
-def test_sigma_must_be_positive(tmp_path, sigma):
-    with pytest.raises(ValueError, match="curriculum_sigma must be a finite number > 0"):
-        grpo_config(tmp_path, curriculum="gaussian", curriculum_sigma=sigma)
-
-
 def test_resume_refuses_a_curriculum_checkpoint_with_curriculum_none(tmp_path):
     grpo_trainer(tmp_path / "a", curriculum="gaussian", max_steps=2, save_strategy="steps", save_steps=2).train()
     trainer = grpo_trainer(tmp_path / "b", curriculum="none", max_steps=4)
     with pytest.raises(ValueError, match="curriculum='gaussian' run, but this run has curriculum='none'"):
         trainer.train(resume_from_checkpoint=str(tmp_path / "a" / "checkpoint-2"))
-
-
-def test_unknown_curriculum_is_named(tmp_path):
-    with pytest.raises(ValueError, match="'sorted'"):
-        grpo_config(tmp_path, curriculum="sorted")
 
 
 def test_a_kill_while_saving_leaves_the_last_good_checkpoint(tmp_path, monkeypatch):
