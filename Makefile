@@ -1,6 +1,7 @@
 # Two commands from a fresh clone: `make demo` (the main job on its embedded default) and `make test`.
-# Both create .venv on first use (the CPU torch wheel unless a CUDA device is present), install the project
-# and reuse it afterwards (the stamp is remade only when pyproject.toml changes).
+# Both create .venv on first use (torch==2.13.0, the CPU wheel this project's machines carry, unless a CUDA
+# device is present), install the project and reuse it afterwards (the stamp is remade only when
+# pyproject.toml changes).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin

@@ -1,6 +1,6 @@
-"""Does the curriculum learn faster? TRL's own sampler, uniform, naive, gaussian (SA-GCS), adaptive and the
-model-aware learnability and thompson arms, measured, in four settings: three on a task trained from scratch, one
-on a real pretrained language model.
+"""Does the curriculum learn faster? TRL's own sampler, uniform, naive, gaussian (SA-GCS), adaptive, the
+model-aware learnability and thompson arms and reasoning-gym's level-up rule, measured, in five settings: three on
+a task trained from scratch, two on a real pretrained language model.
 
 Within a seed every arm shares the pool, the difficulty column, the starting model, the held-out set and the step
 budget; only the sampler differs. Per seed and arm: one CurriculumGRPOTrainer run, the held-out set scored
@@ -23,6 +23,10 @@ Settings (``--setting``):
   Its four first model-aware arms keep the belief's per-visit decay at 1, the default when the campaign began,
   and run once every seed of the other arms has run; the ``-decay-0.5`` arms, with and without the column, run
   today's default. ``--pilot`` runs the baselines only and reports the seed count their spread calls for.
+- ``reasoning-gym``: reasoning-gym's ``chain_sum`` over its own levels on SmolLM2-135M-Instruct (no warm start),
+  per seed its own pool and held-out set; every curriculum reads the level column (no scoring cost), ``levelup``
+  (reasoning-gym's coaching rule) among the arms; the held-out score is the verifier's mean, its success the
+  share of exact answers.
 
     python benchmarks/curriculum_efficacy.py --setting skewed --steps 200          # 6 arms x 5 seeds: ~25 min
     python benchmarks/curriculum_efficacy.py --setting smollm2-warm --pilot        # 2 arms x 3 seeds: ~2.5 h
@@ -291,17 +295,17 @@ def main():
         action="store_true",
         help="write the report from the runs file's finished runs and train nothing (a campaign's state so far)",
     )
-    parser.add_argument("--seeds", type=int, default=None, help="seeds (default: 5; smollm2-warm: 3)")
-    parser.add_argument("--steps", type=int, default=None, help="optimizer steps per run (default 300; smollm2 100)")
-    parser.add_argument("--eval-every", type=int, default=None, help="held-out evaluation interval (25; smollm2 10)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds (default: 5; the real-model settings: 3)")
+    parser.add_argument("--steps", type=int, default=None, help="steps per run (default 300; real model 100)")
+    parser.add_argument("--eval-every", type=int, default=None, help="held-out scoring interval (25; real model 10)")
     parser.add_argument("--pool", type=int, default=2000, help="route task: pool size")
     parser.add_argument("--held-out", type=int, default=300, help="route task: held-out size")
-    parser.add_argument("--pool-per-level", type=int, default=40, help="smollm2: pool prompts per level")
-    parser.add_argument("--held-out-per-level", type=int, default=30, help="smollm2: held-out prompts per level")
+    parser.add_argument("--pool-per-level", type=int, default=40, help="real model: pool prompts per level")
+    parser.add_argument("--held-out-per-level", type=int, default=30, help="real model: held-out prompts per level")
     parser.add_argument("--sft-steps", type=int, default=300, help="route task: warm-start steps")
-    parser.add_argument("--prompts-per-step", type=int, default=None, help="unique prompts per step (8; smollm2 4)")
+    parser.add_argument("--prompts-per-step", type=int, default=None, help="unique prompts per step (8; real model 4)")
     parser.add_argument("--generations", type=int, default=8)
-    parser.add_argument("--lr", type=float, default=None, help="learning rate (route 1e-4, smollm2 1e-5)")
+    parser.add_argument("--lr", type=float, default=None, help="learning rate (route 1e-4, real model 1e-5)")
     parser.add_argument("--target", type=float, default=None, help="held-out score to reach (a setting default)")
     parser.add_argument("--effect", type=float, default=0.05, help="--pilot: the area effect to size seeds for")
     parser.add_argument("--arms", nargs="+", default=None, choices=list(BASE_ARMS), help="default: the setting's")

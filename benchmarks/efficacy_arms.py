@@ -1,6 +1,7 @@
 """The efficacy benchmark's arms (``curriculum_efficacy.py``): each arm's curriculum overrides, and what an arm
-means once the trainer's defaults are filled in (``resolved_arm``, ``resolved_belief``), which a resumed campaign
-compares with what its runs recorded."""
+means once the config's defaults (``trl_curriculum.config``) are filled in (``resolved_arm``,
+``resolved_belief``), which a resumed campaign compares with what its runs recorded (``changed_keys`` names the
+difference)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ BASE_ARMS = {
     # the model-aware arms with no difficulty column: what training observes, pooled over the whole pool
     "learnability-no-column": {"curriculum": "learnability", "difficulty_column": None},
     "thompson-no-column": {"curriculum": "thompson", "difficulty_column": None},
-    # the per-visit decay the trainer's defaults now carry, named, for a campaign begun before they did
+    # the per-visit decay the config's defaults now carry, named, for a campaign begun before they did
     "learnability-decay-0.5": {"curriculum": "learnability", "curriculum_posterior_decay": 0.5},
     "thompson-decay-0.5": {"curriculum": "thompson", "curriculum_posterior_decay": 0.5},
     "learnability-no-column-decay-0.5": {
@@ -68,7 +69,7 @@ def changed_keys(then: dict, now: dict) -> list[str]:
 
 
 def resolved_belief(arm_config: dict) -> dict | None:
-    """The belief settings the trainer resolves for a model-aware arm (``belief_settings``: a setting left None,
+    """The belief settings a model-aware arm resolves to in training (``belief_settings``: a setting left None,
     e.g. the peers' strength, becomes its curriculum's default), as JSON stores them; None for other arms. A run
     records them, so a changed per-curriculum default is refused on resume like a changed setting."""
     config = {**CURRICULUM_DEFAULTS, **arm_config}

@@ -258,7 +258,7 @@ class ReasoningGymSetting:
         def score(model):
             scores = held_out_scores(model, tokenizer, held_out, self.completion_tokens)
             out = {"reward": scores["all"], "success": scores["all exact"]}  # the verifiers' mean, exact answers
-            for level in levels:
+            for level in levels:  # named as the other settings' levels are; the verifier's mean score
                 out[f"level{level}_accuracy"] = scores[f"{held_out['task'][0]} level {level}"]
             out["hard_reward"] = out[f"level{levels[-1]}_accuracy"]
             return out

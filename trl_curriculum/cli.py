@@ -1,5 +1,6 @@
-"""``trl-curriculum``: score difficulties (SA-DE), plot a curriculum, and train (``grpo``, TRL's script plus the
-curriculum flags)."""
+"""``trl-curriculum``: score difficulties (``score``: SA-DE or pass rates), plot a curriculum (``plot``), train
+(``grpo``, TRL's script plus the curriculum flags), build reasoning-gym datasets (``reasoning-gym``) and fetch the
+real model offline (``real-model``)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,9 @@
 The settings are validated when a config is made (``__post_init__``), each refusal naming the setting and its
 value, so a bad flag fails before a model loads. ``CURRICULUM_SETTINGS`` lists the fields each curriculum reads
 (what decides its stream), and ``belief_settings`` resolves a model-aware curriculum's belief from a config, its
-per-curriculum defaults included: the trainer and the benchmarks' bookkeeping read the same resolution.
+per-curriculum defaults included (``PEER_STRENGTH_DEFAULTS``; ``default_belief_settings`` with every setting at
+its default), as ``update_delay_steps`` resolves the steps between a chunk's draw and the first draw that sees its
+rewards: the trainer and the benchmarks' bookkeeping read the same resolutions.
 """
 
 from __future__ import annotations
@@ -195,9 +197,9 @@ class CurriculumArguments:
         metadata={
             "help": "How each step's prompts are chosen: 'gaussian' (SA-GCS), 'adaptive' (Gaussian whose mean follows "
             "the observed reward), 'learnability' (P ~ the chance of reward spread under each prompt's pass-rate "
-            "belief), 'thompson' (Thompson-sampled pass rates nearest a target), 'naive' (ranked easy to hard), "
-            "'uniform' (random "
-            "chunks) or 'none' (TRL's sampler).",
+            "belief), 'thompson' (Thompson-sampled pass rates nearest a target), 'levelup' (reasoning-gym's "
+            "level-up rule over each task's levels), 'naive' (ranked easy to hard), 'uniform' (random chunks) or "
+            "'none' (TRL's sampler).",
             "choices": list(CURRICULA),
         },
     )

@@ -1,18 +1,23 @@
-"""CurriculumGRPOTrainer / CurriculumRLOOTrainer: TRL's trainers with a curriculum sampler (their configs:
-``config.py``).
+"""CurriculumGRPOTrainer / CurriculumRLOOTrainer: TRL's trainers with a curriculum sampler (their configs, whose
+settings are validated when made: ``config.py``).
 
-The only parent behaviour replaced is the choice of training sampler (``_get_train_sampler``); everything else
-is TRL's, with three small additions around it:
+The parent behaviour replaced is the choice of training sampler (``_get_train_sampler``); everything else is
+TRL's, with these additions around it:
 
+- ``__init__`` checks the difficulty column against the dataset and builds the sampler, so bad input fails
+  before the first step; under ``curriculum_order="released"`` it first replaces the training set by the
+  released code's list (``released_order.py``), which TRL's own sampler then draws from;
 - ``_prepare_inputs`` notes which chunk of the stream each micro-batch belongs to, so the curriculum's numbers
   (``curriculum/mu``, the mean and std of the difficulty trained at the step) go into TRL's own metrics and
   reach every ``report_to`` backend;
 - ``_calculate_rewards`` hands the rewards TRL has already gathered across ranks to the curriculum (reward
-  tracker, adaptive mean) when the curriculum learns online; every rank sees the same numbers, so the state
-  stays identical without extra communication;
-- ``_save_checkpoint`` / ``_load_optimizer_and_scheduler`` store and restore the curriculum's state beside the
-  trainer state (the same place TRL keeps its adaptive-entropy state), so a resume needs nothing else;
-- ``__init__`` validates the difficulty column and the settings, so bad input fails before the first step.
+  tracker, adaptive mean, pass-rate belief, level-up rule); every rank sees the same numbers, so the state stays
+  identical without extra communication;
+- ``_save_rng_state`` (``_save_checkpoint`` under ``save_only_model``) stores the curriculum's state in the
+  checkpoint before its trainer state marks it complete, and ``_load_optimizer_and_scheduler`` restores it,
+  checking that it continues the same job; ``_load_from_checkpoint`` loads weights that transformers renamed on
+  save (``checkpoint_weights.py``);
+- ``train`` notes the epochs a resumed run of TRL's own sampler has to replay (below).
 
 ``curriculum="none"`` keeps TRL's ``RepeatSampler``, with one fix: a resume replays the permutations of the
 epochs already trained on its generator (``train``), as an uninterrupted run draws them. transformers no longer
