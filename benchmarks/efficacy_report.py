@@ -1,4 +1,4 @@
-"""The efficacy benchmark's report: finished runs (``curriculum_efficacy.py``'s runs file) into the table, the pilot's
+"""The efficacy benchmark's report: finished runs (the runs file, ``efficacy_runs.py``) into the table, the pilot's
 sizing, the per-level table, the goal check and the plot.
 
 Every comparison is per criterion against the baseline that is better at it (the one an arm must beat there):
