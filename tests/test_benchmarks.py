@@ -471,6 +471,24 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
             assert now["peer_strength"] == {"thompson": 8.0, "learnability": 0.0}[run["arm_config"]["curriculum"]]
 
 
+@pytest.mark.parametrize(
+    ("stem", "said"),
+    [
+        ("curriculum_efficacy_smollm2_warm_fp32", (r"(\d+) of its 55 runs", r"float32 job has (\d+) of its 55")),
+        ("curriculum_efficacy_smollm2_warm", (r"(\d+) of its 45 runs", r"bf16 job (\d+) of 45")),
+    ],
+)
+def test_the_readme_counts_the_runs_each_campaign_has_committed(stem, said):
+    """The campaigns gain runs across sessions; the README's count of them is updated by hand, so it is checked."""
+    import re
+
+    lines = (ROOT / "benchmarks" / "results" / f"{stem}.runs.jsonl").read_text().splitlines()  # a job line first
+    readme = (ROOT / "README.md").read_text()
+    for pattern in said:
+        counts = [int(n) for n in re.findall(pattern, readme.replace("\n", " "))]
+        assert counts and set(counts) == {len(lines) - 1}, (pattern, counts, len(lines) - 1)
+
+
 def test_a_campaign_trains_its_deferred_arms_only_after_every_seed_of_the_others():
     order = efficacy_runs.run_order(("none", "old", "new"), ("old",), 2, {("new", 0)})
     assert order == [(0, "none"), (1, "none"), (1, "new"), (0, "old"), (1, "old")]
