@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from trl_curriculum.beta import Window, interval_mass, log_density, moments, spread_probability
+from trl_curriculum.beta import Window, log_density, moments, spread_probability
 
 
 def test_spread_probability_by_hand():
@@ -21,17 +21,11 @@ def test_moments_and_density_by_hand():
     assert log_density(0.3, 2.0, 5.0) == pytest.approx(stats.beta(2.0, 5.0).logpdf(0.3))
 
 
-def test_interval_and_band_masses_match_the_distribution_even_deep_in_a_tail():
+def test_band_masses_match_the_distribution_even_deep_in_a_tail():
     a, b = np.array([0.5, 3.0, 400.0, 2.0]), np.array([0.5, 7.0, 2.0, 900.0])
     dist = stats.beta(a, b)
-    for low, high in [(0.1, 0.4), (0.49, 0.51), (0.0, 1.0), (0.6, 0.2)]:
-        # the reference takes each mass from its own small side too (Beta(2, 900) lies far below 0.1)
-        expected = np.where(dist.cdf(low) > 0.5, dist.sf(low) - dist.sf(high), dist.cdf(high) - dist.cdf(low))
-        expected = np.clip(expected, 0, 1) if high > low else 0
-        np.testing.assert_allclose(interval_mass(a, b, low, high), expected, rtol=1e-9, atol=1e-300)
-    assert interval_mass(np.array([2.0]), np.array([900.0]), 0.1, 0.4)[0] > 0  # ~6e-40, not 1 - 1
-    # a mass of ~1e-30 above 0.99 of a distribution piled near 1 is kept, not lost to 1 - 1 cancellation
-    tail = interval_mass(np.array([400.0]), np.array([2.0]), 0.5, 0.9)
+    # a mass of ~1e-30 below 0.9 of a distribution piled near 1 is kept, not lost to 1 - 1 cancellation
+    tail = Window(np.array([400.0]), np.array([2.0]), 0.5).band(0.0, 0.4)
     assert 0 < tail[0] == pytest.approx(stats.beta(400.0, 2.0).cdf(0.9), rel=1e-6)
     window = Window(a, b, 0.5)
     band = window.band(0.1, 0.3)

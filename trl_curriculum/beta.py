@@ -3,10 +3,9 @@
 - ``moments``: mean and standard deviation;
 - ``spread_probability``: the chance that a group of G completions has both a success and a failure, the only
   groups GRPO learns from;
-- ``interval_mass``: the probability of an interval of pass rates, computed on the tail where it is small (no
-  cancellation);
-- ``Window``: the same for the pass rates whose distance to a target lies in a band, and draws truncated to such
-  a band by inverting the CDF (exact), for Thompson's window search;
+- ``Window``: the probability of the pass rates whose distance to a target lies in a band, computed on the tail
+  where it is small (no cancellation), and draws truncated to such a band by inverting the CDF (exact), for
+  Thompson's window search;
 - ``log_density``: the log density at a point.
 
 The regularised incomplete beta function and its inverse are scipy's.
@@ -48,22 +47,6 @@ def survival(alpha, beta, x) -> np.ndarray:
     """``P(p > x)`` for ``p ~ Beta(alpha, beta)``, as the CDF of the mirrored Beta(beta, alpha) at ``1 - x``: exact
     in the upper tail, and about ten times faster than scipy's ``betaincc``."""
     return special.betainc(beta, alpha, 1.0 - np.asarray(x, dtype=np.float64))
-
-
-def interval_mass(alpha, beta, low, high) -> np.ndarray:
-    """``P(low <= p <= high)`` for ``p ~ Beta(alpha, beta)`` (ends clipped to [0, 1]; empty intervals give 0), from
-    the CDF where the interval lies in the lower half of the distribution and from the survival function where it
-    lies in the upper half, so a tiny mass far in a tail is not lost to cancellation."""
-    alpha, beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
-    low = np.clip(np.broadcast_to(np.asarray(low, dtype=np.float64), alpha.shape), 0.0, 1.0)
-    high = np.clip(np.broadcast_to(np.asarray(high, dtype=np.float64), alpha.shape), 0.0, 1.0)
-    below_low, below_high = special.betainc(alpha, beta, low), special.betainc(alpha, beta, high)
-    mass = below_high - below_low
-    upper = below_low > 0.5
-    if upper.any():
-        a, b = alpha[upper], beta[upper]
-        mass[upper] = survival(a, b, low[upper]) - survival(a, b, high[upper])
-    return np.where(high > low, np.clip(mass, 0.0, 1.0), 0.0)
 
 
 class Window:
