@@ -193,7 +193,8 @@ def test_two_processes_train_the_groups_the_one_process_layout_predicts(tmp_path
         str(tmp_path),
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
+    written = [r for r in (0, 1) if (tmp_path / f"rank{r}.json").exists()]  # an abort after the work, or during it
+    assert result.returncode == 0, f"ranks that wrote their record: {written}\n{result.stderr[-3000:]}"
     ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
     layout = ChunkLayout(**ranks[0]["layout"])
     expected = expected_rows_by_step(layout, text_dataset(40)["difficulty"], ranks[0]["total_steps"])

@@ -117,9 +117,13 @@ def run_script(main, parser, argv, prog: str):
 
 
 def end_process_group() -> None:
-    """Destroys the default process group if one is up: left to the interpreter's exit, gloo's threads have
-    aborted a finished two-process CPU run here ("terminate called without an active exception", exit -6)."""
+    """Destroys the default process group if one is up, once every rank has reached this point: left to the
+    interpreter's exit, gloo's threads have aborted a finished two-process CPU run here ("terminate called without
+    an active exception", exit -6). The barrier first keeps a rank from tearing its connections down while a peer
+    is still in its last collective: one more abort was seen with the destroy alone, once in ~10 runs of a
+    two-process test beside a long benchmark, its cause not pinned down."""
     import torch.distributed as dist
 
     if dist.is_available() and dist.is_initialized():
+        dist.barrier()
         dist.destroy_process_group()
