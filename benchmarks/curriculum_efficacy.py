@@ -36,7 +36,7 @@ Settings (``--setting``):
     CUDA_VISIBLE_DEVICES=0 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
     CUDA_VISIBLE_DEVICES=1 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
                                                      # one copy per GPU: the copies share the campaign's runs
-    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 30 steps, no claim
+    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 12 steps, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
 benchmark resumes where it stopped (in the real-model settings a run killed mid-way, too: it checkpoints at every
@@ -287,7 +287,7 @@ def run_arm(
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="smoke test: 1 seed, 30 steps, small sets (no claim)")
+    parser.add_argument("--quick", action="store_true", help="smoke test: 1 seed, 12 steps, small sets (no claim)")
     parser.add_argument("--setting", default="balanced", choices=list(SETTINGS), help="pool, model and reward")
     parser.add_argument("--pilot", action="store_true", help="the baselines only, and the seed count they call for")
     parser.add_argument(
@@ -366,7 +366,7 @@ def main():
             )
         if args.report:
             raise SystemExit("--report reads a runs file; the --quick smoke run keeps none.")
-        args.seeds, args.steps, args.eval_every, args.pool, args.held_out, args.sft_steps = 1, 30, 10, 400, 100, 120
+        args.seeds, args.steps, args.eval_every, args.pool, args.held_out, args.sft_steps = 1, 12, 4, 400, 100, 120
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     setting = SETTINGS[args.setting](args.setting, args)

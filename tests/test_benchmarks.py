@@ -30,14 +30,14 @@ def test_curriculum_efficacy_quick(tmp_path):
         env={**os.environ, "HF_HUB_OFFLINE": "1"},
         capture_output=True,
         text=True,
-        timeout=1200,  # ~30 s here; machines differ up to 8x
+        timeout=1200,  # ~1.5 min here; machines differ up to 8x
     )
     assert result.returncode == 0, result.stderr[-3000:]
     table = (tmp_path / "curriculum_efficacy.md").read_text()
     for arm in ("uniform", "naive", "gaussian", "adaptive", "learnability", "thompson"):
         assert f"| {arm} | " in table
     report = json.loads((tmp_path / "curriculum_efficacy.json").read_text())
-    assert len(report["runs"]) == 6 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 10, 20, 30
+    assert len(report["runs"]) == 6 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 4, 8, 12
     assert all(0.0 <= run["frac_reward_zero_std"] <= 1.0 for run in report["runs"])
     assert (tmp_path / "curriculum_efficacy.png").stat().st_size > 10000
 
@@ -165,7 +165,7 @@ def test_group_statistics_split_zero_spread_groups_by_kind_and_half():
 def route_trial(tmp_path):
     efficacy = pytest.importorskip("curriculum_efficacy")
     args = argparse.Namespace(
-        pool=120, held_out=100, sft_steps=120, lr=None, online_weight=0.0, steps=30, eval_every=10,
+        pool=40, held_out=40, sft_steps=120, lr=None, online_weight=0.0, steps=12, eval_every=4,
         prompts_per_step=8, generations=8, device="cpu", bf16=True,
     )  # fmt: skip
     setting = efficacy_settings.SETTINGS["balanced"]("balanced", args)
@@ -174,32 +174,32 @@ def route_trial(tmp_path):
 
 @pytest.mark.parametrize("arm", ["thompson", "none"])
 def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tmp_path, monkeypatch, capsys, arm):
-    # 120 prompts, 8 a step: 15 steps an epoch, so the kill after step 20 falls in the second epoch
+    # 40 prompts, 8 a step: 5 steps an epoch, so the kill after step 8 falls in the second epoch
     efficacy, args, setting, trial = route_trial(tmp_path)
     whole = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path / "whole")
     printed = capsys.readouterr().out  # a run starting afresh says so at its step-0 scoring, then every scoring
     assert [line.split(":")[0].strip() for line in printed.splitlines() if ": held-out " in line] == [
-        f"seed 0 {arm} step {step}/30" for step in (0, 10, 20, 30)
+        f"seed 0 {arm} step {step}/12" for step in (0, 4, 8, 12)
     ]
     identity = {"job": {"setting": "balanced"}, "arm": arm, "seed": 0}
     folder = tmp_path / "runs" / f"{arm}-0"
 
     def killed(self, args, state, control, **kwargs):
-        if state.global_step == 20:  # after step 20's scoring and checkpoint, before step 21
+        if state.global_step == 8:  # after step 8's scoring and checkpoint, before step 9
             raise KeyboardInterrupt
 
     with monkeypatch.context() as patched:
         patched.setattr(efficacy.HeldOut, "on_step_begin", killed, raising=False)
         with pytest.raises(KeyboardInterrupt):
             efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, efficacy_runs.RunProgress(folder, identity))
-    assert [p.name for p in folder.glob("checkpoint-*")] == ["checkpoint-20"]  # the trainer keeps the last one
-    assert (folder / "progress-20.json").exists()
+    assert [p.name for p in folder.glob("checkpoint-*")] == ["checkpoint-8"]  # the trainer keeps the last one
+    assert (folder / "progress-8.json").exists()
     progress = efficacy_runs.RunProgress(folder, identity)
-    assert progress.checkpoint == folder / "checkpoint-20" and [c["step"] for c in progress.curve] == [0, 10, 20]
+    assert progress.checkpoint == folder / "checkpoint-8" and [c["step"] for c in progress.curve] == [0, 4, 8]
     capsys.readouterr()
     resumed = efficacy.run_arm(arm, 0, setting, trial, args, tmp_path, progress)
     printed = capsys.readouterr().out  # a resumed run names its checkpoint and scores only the steps left
-    assert f"resuming from {folder / 'checkpoint-20'} (step 20)" in printed and "step 0/30" not in printed
+    assert f"resuming from {folder / 'checkpoint-8'} (step 8)" in printed and "step 0/12" not in printed
     measured = ("curve", "groups", "frac_reward_zero_std_per_step", "tokens_generated", "train_reward")
     for key in measured:  # the held-out scores, every group's prompt and rewards, the trainer's own log
         assert resumed[key] == whole[key], key
@@ -208,12 +208,12 @@ def test_a_run_killed_mid_way_resumes_from_its_checkpoint_as_if_never_stopped(tm
     assert all(finished[key] == whole[key] for key in measured)
     with pytest.raises(SystemExit, match="belongs to another run \\(differs in \\['seed'\\]\\)"):
         efficacy_runs.RunProgress(folder, {**identity, "seed": 1})
-    record = json.loads((folder / "progress-30.json").read_text())
-    (folder / "progress-30.json").write_text(json.dumps({**record, "curve": record["curve"][:-1]}))
-    with pytest.raises(SystemExit, match="progress-30.json: expected the held-out curve through step 30"):
+    record = json.loads((folder / "progress-12.json").read_text())
+    (folder / "progress-12.json").write_text(json.dumps({**record, "curve": record["curve"][:-1]}))
+    with pytest.raises(SystemExit, match="progress-12.json: expected the held-out curve through step 12"):
         efficacy_runs.RunProgress(folder, identity)
-    (folder / "checkpoint-30" / "trainer_state.json").write_text('{"global_st')  # torn while saved
-    (folder / "progress-30.json").unlink()  # a checkpoint without a usable state or record: cleared
+    (folder / "checkpoint-12" / "trainer_state.json").write_text('{"global_st')  # torn while saved
+    (folder / "progress-12.json").unlink()  # a checkpoint without a usable state or record: cleared
     assert efficacy_runs.RunProgress(folder, identity).checkpoint is None and not folder.exists()
 
 
