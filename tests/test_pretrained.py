@@ -134,6 +134,7 @@ def test_every_command_that_takes_a_model_path_takes_it(smollm, tmp_path):
     common += ["--reward_funcs", "trl_curriculum.arithmetic.last_integer_reward"]
     common += ["--per_device_train_batch_size", "4", "--num_generations", "2", "--max_completion_length", "8"]
     common += ["--max_steps", "1", "--use_cpu", "true", "--report_to", "none", "--save_strategy", "no"]
+    common += ["--bf16", "false"]  # TRL's default bf16 takes a slow path on CPUs without native bfloat16
     trainer = grpo_script.run(common + ["--output_dir", str(tmp_path / "grpo")])
     assert trainer.state.global_step == 1 and trainer.curriculum_sampler.belief.prior_strength == 2.0
     parser = TrlParser((TextCurriculumScriptArguments, CurriculumGRPOConfig, ModelConfig))
