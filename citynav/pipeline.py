@@ -197,10 +197,29 @@ def _load_vision_model(model_args, tiny_max_image_tokens: int):
         processor = AutoProcessor.from_pretrained(processor_source)
         model = PeftModel.from_pretrained(AutoModelForImageTextToText.from_pretrained(base, **kwargs), path)
         print(f"Loaded the LoRA adapter {path} onto its base {base} and merged it.")
-        return model.merge_and_unload(), processor, False
+        return merge_lora(model), processor, False
     processor = AutoProcessor.from_pretrained(model_args.model_name_or_path, **kwargs)
     model = AutoModelForImageTextToText.from_pretrained(model_args.model_name_or_path, **kwargs)
     return model, processor, False
+
+
+def merge_lora(peft_model):
+    """``peft_model.merge_and_unload()``, the merged model computing what the adapter did. A model whose lm_head
+    shares its weight with the input embeddings (``tie_word_embeddings``: the tiny default, Qwen2.5-VL-3B) and
+    carries a LoRA on lm_head (``all_linear_but_vision``) would otherwise have the lm_head update written into the
+    shared matrix, changing the input embeddings too: lm_head gets its own copy first, and the config says the two
+    are no longer tied, so the saved model loads as merged."""
+    import torch
+
+    base = peft_model.get_base_model()
+    head, embeddings = base.get_output_embeddings(), base.get_input_embeddings()
+    head_weight = getattr(getattr(head, "base_layer", None), "weight", None)  # a LoRA-wrapped lm_head's own layer
+    if head_weight is not None and head_weight is embeddings.weight:
+        head.base_layer.weight = torch.nn.Parameter(head_weight.detach().clone(), requires_grad=False)
+        for config in (base.config, base.config.get_text_config()):
+            if hasattr(config, "tie_word_embeddings"):
+                config.tie_word_embeddings = False
+    return peft_model.merge_and_unload()
 
 
 def merge_saved_adapter(adapter_dir, model_args):

@@ -23,6 +23,7 @@ from citynav.demonstrations import load_demonstrations
 from citynav.pipeline import (
     CityNavTrainingArguments,
     load_vision_model,
+    merge_lora,
     merge_saved_adapter,
     peft_config_for,
     save_run_settings,
@@ -161,7 +162,7 @@ def _write_merged(trainer, script_args, model_args, processor) -> None:
         if sharded:
             model = merge_saved_adapter(output_dir, model_args)
         else:
-            model = trainer.accelerator.unwrap_model(trainer.model).merge_and_unload()
+            model = merge_lora(trainer.accelerator.unwrap_model(trainer.model))
         model.save_pretrained(merged)
         processor.save_pretrained(merged)
         save_run_settings(script_args, merged)

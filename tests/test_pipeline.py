@@ -75,6 +75,38 @@ def test_lora_scopes_train_what_their_code_trains(vlm_cache, scope, lm_head, mlp
     json.dumps(config.to_dict(), default=str)  # the adapter's config saves
 
 
+def test_a_lora_on_a_tied_lm_head_merges_without_changing_the_input_embeddings(vlm_cache, tmp_path):
+    """The tiny model ties lm_head to the input embeddings, as Qwen2.5-VL-3B does; all_linear_but_vision puts a
+    LoRA on lm_head. Merged as PEFT does by default, the lm_head update lands in the shared matrix as well."""
+    import torch
+    from peft import get_peft_model
+    from transformers import AutoModelForImageTextToText
+
+    from citynav.pipeline import merge_lora
+
+    model, _, _ = tiny_vlm(vlm_cache)
+    assert model.get_output_embeddings().weight is model.get_input_embeddings().weight
+    embeddings = model.get_input_embeddings().weight.detach().clone()
+    peft_model = get_peft_model(
+        model, peft_config_for(ModelConfig(use_peft=True, lora_r=2, lora_alpha=4), "all_linear_but_vision")
+    )
+    with torch.no_grad():  # a trained adapter (B is zero at init)
+        for name, parameter in peft_model.named_parameters():
+            if "lora_B" in name:
+                parameter.normal_(0, 0.5)
+    ids = torch.tensor([[5, 9, 2, 7, 11]])
+    with torch.no_grad():
+        adapted = peft_model.eval()(input_ids=ids).logits  # eval: no LoRA dropout
+    merged = merge_lora(peft_model)
+    assert torch.equal(merged.get_input_embeddings().weight, embeddings)
+    with torch.no_grad():
+        torch.testing.assert_close(merged(input_ids=ids).logits, adapted, rtol=1e-4, atol=1e-4)
+    merged.save_pretrained(tmp_path / "merged")
+    reloaded = AutoModelForImageTextToText.from_pretrained(tmp_path / "merged")
+    with torch.no_grad():
+        torch.testing.assert_close(reloaded(input_ids=ids).logits, adapted, rtol=1e-4, atol=1e-4)
+
+
 def test_a_saved_adapter_merges_from_disk_as_a_sharded_sft_run_needs(vlm_cache, tmp_path):
     import torch
     from peft import get_peft_model
