@@ -208,18 +208,19 @@ def merge_lora(peft_model):
     shares its weight with the input embeddings (``tie_word_embeddings``: the tiny default, Qwen2.5-VL-3B) and
     carries a LoRA on lm_head (``all_linear_but_vision``) would otherwise have the lm_head update written into the
     shared matrix, changing the input embeddings too: lm_head gets its own copy first, and the config says the two
-    are no longer tied, so the saved model loads as merged."""
+    are no longer tied, so the saved model loads as merged. PEFT leaves every base weight frozen; the merged model
+    is made trainable as ``from_pretrained`` makes one, since GRPO fine-tunes it whole."""
     import torch
 
     base = peft_model.get_base_model()
     head, embeddings = base.get_output_embeddings(), base.get_input_embeddings()
     head_weight = getattr(getattr(head, "base_layer", None), "weight", None)  # a LoRA-wrapped lm_head's own layer
     if head_weight is not None and head_weight is embeddings.weight:
-        head.base_layer.weight = torch.nn.Parameter(head_weight.detach().clone(), requires_grad=False)
+        head.base_layer.weight = torch.nn.Parameter(head_weight.detach().clone())
         for config in (base.config, base.config.get_text_config()):
             if hasattr(config, "tie_word_embeddings"):
                 config.tie_word_embeddings = False
-    return peft_model.merge_and_unload()
+    return peft_model.merge_and_unload().requires_grad_(True)
 
 
 def merge_saved_adapter(adapter_dir, model_args):

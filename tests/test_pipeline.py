@@ -99,6 +99,7 @@ def test_a_lora_on_a_tied_lm_head_merges_without_changing_the_input_embeddings(v
         adapted = peft_model.eval()(input_ids=ids).logits  # eval: no LoRA dropout
     merged = merge_lora(peft_model)
     assert torch.equal(merged.get_input_embeddings().weight, embeddings)
+    assert all(p.requires_grad for p in merged.parameters())  # trainable whole, as a loaded model is
     with torch.no_grad():
         torch.testing.assert_close(merged(input_ids=ids).logits, adapted, rtol=1e-4, atol=1e-4)
     merged.save_pretrained(tmp_path / "merged")
@@ -126,7 +127,9 @@ def test_a_saved_adapter_merges_from_disk_as_a_sharded_sft_run_needs(vlm_cache, 
     config["base_model_name_or_path"] = str(base_path)
     (tmp_path / "adapter" / "adapter_config.json").write_text(json.dumps(config))
     in_memory = peft_model.merge_and_unload().state_dict()
-    from_disk = merge_saved_adapter(tmp_path / "adapter", ModelConfig()).state_dict()
+    merged = merge_saved_adapter(tmp_path / "adapter", ModelConfig())  # GRPO from an adapter folder loads this
+    assert all(p.requires_grad for p in merged.parameters())  # PEFT had frozen every base weight
+    from_disk = merged.state_dict()
     assert set(from_disk) == set(in_memory)
     changed = [k for k in in_memory if "q_proj.weight" in k and "visual" not in k]
     assert changed and all(torch.allclose(from_disk[k], in_memory[k], atol=1e-6) for k in in_memory)
