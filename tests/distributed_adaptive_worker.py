@@ -1,37 +1,36 @@
-"""One rank of the 2-process adaptive-curriculum test."""
+"""One rank of the 2-process adaptive-curriculum test (argv: out dir)."""
 
-import json
 import sys
 from pathlib import Path
 
 from factory import grpo_trainer, text_dataset
-
-from trl_curriculum.cli_args import end_process_group
-
-out = Path(sys.argv[1])
+from two_processes import end_rank
 
 
 def row_reward(completions, row_id, **kwargs):
     return [float(r % 4 == 0) + 0.01 * (len(c) % 3) for r, c in zip(row_id, completions)]
 
 
-trainer = grpo_trainer(
-    out / "run",
-    dataset=text_dataset(40),
-    reward_funcs=row_reward,
-    curriculum="adaptive",
-    curriculum_online_weight=0.5,
-    curriculum_eta=0.1,
-    max_steps=6,
-    per_device_train_batch_size=2,
-)
-trainer.train()
-sampler = trainer.curriculum_sampler
-record = {
-    "world_size": trainer.accelerator.num_processes,
-    "history": sampler.controller.history,
-    "ema": [None if v != v else v for v in trainer.curriculum_tracker.ema_through(99).tolist()],
-    "draws": [sampler.chunk_draw(0, c).indices.tolist() for c in range(6)],
-}
-(out / f"rank{trainer.accelerator.process_index}.json").write_text(json.dumps(record))
-end_process_group()  # else gloo's threads may abort the exit (SIGABRT after the work is done)
+def train(out: Path) -> tuple[int, dict]:
+    trainer = grpo_trainer(
+        out / "run",
+        dataset=text_dataset(40),
+        reward_funcs=row_reward,
+        curriculum="adaptive",
+        curriculum_online_weight=0.5,
+        curriculum_eta=0.1,
+        max_steps=6,
+        per_device_train_batch_size=2,
+    )
+    trainer.train()
+    sampler = trainer.curriculum_sampler
+    return trainer.accelerator.process_index, {
+        "world_size": trainer.accelerator.num_processes,
+        "history": sampler.controller.history,
+        "ema": [None if v != v else v for v in trainer.curriculum_tracker.ema_through(99).tolist()],
+        "draws": [sampler.chunk_draw(0, c).indices.tolist() for c in range(6)],
+    }
+
+
+out = Path(sys.argv[1])
+end_rank(out, *train(out))

@@ -1,14 +1,11 @@
 """curriculum="adaptive" in real GRPO runs: mu follows the reward, resumes exactly, agrees across ranks."""
 
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import two_processes
 from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 
 HERE = Path(__file__).parent
@@ -108,21 +105,7 @@ def test_too_short_a_delay_for_the_prefetch_is_refused(tmp_path):
 
 
 def test_two_processes_keep_identical_mu_and_ema(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    command = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node",
-        "2",
-        "--master_port",
-        "29533",
-        str(HERE / "distributed_adaptive_worker.py"),
-        str(tmp_path),
-    ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
-    ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
+    ranks = two_processes.launch("distributed_adaptive_worker.py", tmp_path, port=29533)
     assert ranks[0]["world_size"] == 2
     assert ranks[0]["history"] == ranks[1]["history"] and len(ranks[0]["history"]) >= 4
     assert ranks[0]["ema"] == ranks[1]["ema"] and ranks[0]["draws"] == ranks[1]["draws"]

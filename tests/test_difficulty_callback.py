@@ -1,14 +1,11 @@
 """DifficultyCallback inside real GRPO runs on the tiny VLM: scores at train begin, re-scores with a delay,
 identically on two processes."""
 
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import two_processes
 from factory import citynav_grpo_dataset, tiny_vlm
 
 from citynav.rewards import citynav_reward_funcs
@@ -90,23 +87,7 @@ def test_update_reaching_an_already_drawn_step_is_refused(city_root, vlm_cache, 
 
 def test_two_processes_score_and_sample_identically(city_root, vlm_cache, tmp_path):
     tiny_vlm(vlm_cache)  # build the cache once, here
-    env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    command = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node",
-        "2",
-        "--master_port",
-        "29532",
-        str(HERE / "distributed_difficulty_worker.py"),
-        str(city_root),
-        str(vlm_cache),
-        str(tmp_path),
-    ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=400)
-    assert result.returncode == 0, result.stderr[-3000:]
-    ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
+    ranks = two_processes.launch("distributed_difficulty_worker.py", tmp_path, city_root, vlm_cache, port=29532)
     assert ranks[0]["world_size"] == 2
     assert ranks[0]["scores"] == ranks[1]["scores"] and len(ranks[0]["scores"]) == 2
     assert ranks[0]["draws"] == ranks[1]["draws"]

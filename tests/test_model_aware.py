@@ -5,13 +5,12 @@ real GRPO runs that resume exactly and agree across ranks."""
 import functools
 import json
 import math
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import two_processes
 from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 
 import trl_curriculum.model_aware as model_aware
@@ -229,23 +228,8 @@ def test_the_belief_learns_which_prompts_are_solved_in_a_real_run(tmp_path):
 
 @pytest.mark.parametrize("curriculum", ["learnability", "thompson"])
 def test_two_processes_keep_identical_beliefs_and_draws(tmp_path, curriculum):
-    env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    port = "29535" if curriculum == "learnability" else "29536"
-    command = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node",
-        "2",
-        "--master_port",
-        port,
-        str(HERE / "distributed_pass_rate_worker.py"),
-        str(tmp_path),
-        curriculum,
-    ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
+    port = 29535 if curriculum == "learnability" else 29536
+    ranks = two_processes.launch("distributed_pass_rate_worker.py", tmp_path, curriculum, port=port)
     assert ranks[0]["world_size"] == 2 and ranks[0]["evidence"][0]
     assert ranks[0]["evidence"] == ranks[1]["evidence"] and ranks[0]["draws"] == ranks[1]["draws"]
 

@@ -1,13 +1,11 @@
 """Real GRPOTrainer / RLOOTrainer runs on the tiny offline model."""
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import two_processes
 from factory import StepRecorder, grpo_trainer, text_dataset
 from trl.trainer.utils import RepeatSampler
 
@@ -180,22 +178,7 @@ def test_rloo_trainer_follows_the_curriculum(tmp_path):
 
 
 def test_two_processes_train_the_groups_the_one_process_layout_predicts(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    command = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node",
-        "2",
-        "--master_port",
-        "29531",
-        str(HERE / "distributed_worker.py"),
-        str(tmp_path),
-    ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    written = [r for r in (0, 1) if (tmp_path / f"rank{r}.json").exists()]  # an abort after the work, or during it
-    assert result.returncode == 0, f"ranks that wrote their record: {written}\n{result.stderr[-3000:]}"
-    ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
+    ranks = two_processes.launch("distributed_worker.py", tmp_path, port=29531)
     layout = ChunkLayout(**ranks[0]["layout"])
     expected = expected_rows_by_step(layout, text_dataset(40)["difficulty"], ranks[0]["total_steps"])
     for rank, record in enumerate(ranks):

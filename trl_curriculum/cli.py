@@ -10,7 +10,16 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from .cli_args import REFUSALS, CommandParser, add_command, non_negative_int, positive_float, positive_int, unit_float
+from .cli_args import (
+    REFUSALS,
+    CommandParser,
+    add_command,
+    end_process_group,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    unit_float,
+)
 from .difficulty.attention import LAYER_FUSIONS
 from .difficulty.scorer import SADE_FEATURE_ID, SADE_PROTOCOLS
 from .scales import DIFFICULTY_SCALES, PASS_RATE_FEATURE_ID
@@ -529,11 +538,12 @@ def main(argv=None) -> None:
         from .grpo_script import run
 
         try:
-            run(argv[1:])  # the trainer is not returned: a console script exits with sys.exit(main())
-            return
+            run(argv[1:])  # the trainer is dropped: a console script exits with sys.exit(main())
         except REFUSALS as error:
             print(f"trl-curriculum grpo: {error}", file=sys.stderr)
             raise SystemExit(2) from None
+        end_process_group()  # a multi-process run (accelerate launch) joins gloo's threads here, not at exit
+        return
     args = parser().parse_command(argv)
     try:
         args.run(args)

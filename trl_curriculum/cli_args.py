@@ -102,28 +102,35 @@ def parse_config(parser, argv, **kwargs):
         raise ValueError(f"{config}: {error}") from None
 
 
-def run_script(main, parser, argv, prog: str):
+def run_script(main, parser, argv, prog: str) -> None:
     """A recipe's entry point: ``main(*parsed)``, a refusal printed as ``prog: message`` and exit status 2; a
-    finished multi-process run ends its process group (``end_process_group``)."""
+    finished multi-process run ends its process group (``end_process_group``). What ``main`` returns (the trainer,
+    for tests that call ``main`` themselves) is dropped first: a model it holds would keep the group alive."""
     import sys
 
     try:
-        result = main(*parse_config(parser, argv))
+        main(*parse_config(parser, argv))
     except REFUSALS as error:
         print(f"{prog}: {error}", file=sys.stderr)
         raise SystemExit(2) from None
     end_process_group()
-    return result
 
 
 def end_process_group() -> None:
-    """Destroys the default process group if one is up, once every rank has reached this point: left to the
-    interpreter's exit, gloo's threads have aborted a finished two-process CPU run here ("terminate called without
-    an active exception", exit -6). The barrier first keeps a rank from tearing its connections down while a peer
-    is still in its last collective: one more abort was seen with the destroy alone, once in ~10 runs of a
-    two-process test beside a long benchmark, its cause not pinned down."""
+    """Destroys the default process group if one is up, once every rank has reached this point.
+
+    Call it once nothing references the trainer any more. A DDP-wrapped model holds the group, and a group still
+    held when it is destroyed keeps its gloo threads (the run loops and the TCP loop) running into the
+    interpreter's teardown, where the order in which things are freed is not fixed: one two-process CPU run in
+    tens aborted there after its work was done ("terminate called without an active exception", exit -6). The
+    garbage collection first frees a trainer left in reference cycles, so that destroying the group frees it and
+    joins its threads here; the barrier keeps a rank from tearing its connections down while a peer is still in
+    its last collective."""
+    import gc
+
     import torch.distributed as dist
 
     if dist.is_available() and dist.is_initialized():
+        gc.collect()
         dist.barrier()
         dist.destroy_process_group()
