@@ -1,14 +1,11 @@
 """curriculum="adaptive" in real GRPO runs: mu follows the reward, resumes exactly, agrees across ranks."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import two_processes
 from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
-
-HERE = Path(__file__).parent
 
 
 def constant_reward(value):

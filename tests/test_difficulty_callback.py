@@ -1,8 +1,6 @@
 """DifficultyCallback inside real GRPO runs on the tiny VLM: scores at train begin, re-scores with a delay,
 identically on two processes."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import two_processes
@@ -12,8 +10,6 @@ from citynav.rewards import citynav_reward_funcs
 from trl_curriculum import CurriculumGRPOConfig, CurriculumGRPOTrainer
 from trl_curriculum.completions import completion_text
 from trl_curriculum.difficulty import DifficultyCallback
-
-HERE = Path(__file__).parent
 
 
 def spread_reward(completions, **kwargs):

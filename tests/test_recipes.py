@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import two_processes
 from factory import text_tokenizer, tiny_vlm
 from trl import ModelConfig, SFTConfig, TrlParser
 
@@ -213,34 +214,35 @@ def test_eval_recipe_refuses_to_replace_an_earlier_report(tmp_path):
     assert (tmp_path / "report" / "metrics.md").read_text() == report
 
 
-def test_two_process_tiny_recipe_completes(tmp_path):
-    run(
-        [
-            sys.executable,
-            "-m",
-            "torch.distributed.run",
-            "--nproc_per_node",
-            "2",
-            "--master_port",
-            "29534",
-            str(RECIPES / "grpo_citynav.py"),
-            "--output_dir",
-            str(tmp_path),
-            "--max_steps",
-            "2",
-            "--eval_limit",
-            "2",
-            "--per_device_train_batch_size",
-            "2",
-            "--num_generations",
-            "2",
-            "--tiny_warm_start_steps",
-            "0",
-            "--synth_episodes",
-            "30",
-        ]
+def test_two_process_tiny_recipe_completes_and_frees_its_process_group(tmp_path):
+    arguments = ["--output_dir", tmp_path / "out", "--max_steps", "2", "--eval_limit", "2"]
+    arguments += ["--per_device_train_batch_size", "2", "--num_generations", "2"]
+    arguments += ["--tiny_warm_start_steps", "0", "--synth_episodes", "30"]
+    ranks = two_processes.launch(
+        "distributed_script_worker.py", tmp_path, RECIPES / "grpo_citynav.py", *arguments, port=29534
     )
-    assert (tmp_path / "report" / "metrics.json").exists()
+    assert [r["ended_by"] for r in ranks] == [str(RECIPES / "grpo_citynav.py")] * 2
+    assert (tmp_path / "out" / "report" / "metrics.json").exists()
+
+
+def test_two_process_trl_curriculum_grpo_frees_its_process_group(tmp_path):
+    """`trl-curriculum grpo` ends with Trainer.end, which destroys the group while the trainer holds it: the CLI's
+    end_process_group, after the trainer is gone, must still free it."""
+    tokenizer = text_tokenizer()
+    build_causal_lm(tokenizer).save_pretrained(tmp_path / "model")
+    tokenizer.save_pretrained(tmp_path / "model")
+    rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
+    (tmp_path / "data.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    arguments = ["grpo", "--model_name_or_path", tmp_path / "model", "--dataset_name", tmp_path / "data.jsonl"]
+    arguments += ["--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian"]
+    arguments += ["--output_dir", tmp_path / "out", "--max_steps", "2", "--per_device_train_batch_size", "2"]
+    arguments += ["--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true"]
+    arguments += ["--report_to", "none", "--save_strategy", "no", "--bf16", "false"]
+    ranks = two_processes.launch(
+        "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29537
+    )
+    assert [r["ended_by"] for r in ranks] == ["-m"] * 2
+    assert (tmp_path / "out" / "model.safetensors").exists()
 
 
 CONFIGS = sorted((RECIPES / "configs").rglob("*.yaml"))

@@ -17,8 +17,6 @@ from trl_curriculum import (
 )
 from trl_curriculum.trainer import CURRICULUM_STATE_NAME
 
-HERE = Path(__file__).parent
-
 
 def expected_rows_by_step(layout: ChunkLayout, difficulty, total_steps: int, seed: int = 0):
     """What a standalone sampler says each optimizer step trains on (the 1-process layout)."""

@@ -4,7 +4,8 @@ A worker builds its trainer inside a function, so that nothing holds the trainer
 hands what it measured to ``end_rank``. That ends the process group (``end_process_group``), lists the gloo
 threads still running, and writes ``rank<r>.json``. ``launch`` runs the worker, says which ranks wrote their
 record when the run fails (an abort after the work, or during it), and checks that every rank's gloo threads
-were gone before the interpreter's exit, where they have aborted finished runs.
+were gone before the interpreter's exit: left running into it, they are the likely cause of a rare abort of
+finished runs (``end_process_group``).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+
+from trl_curriculum.cli_args import end_process_group  # bound here: a script worker replaces the module's own
 
 HERE = Path(__file__).parent
 
@@ -34,8 +37,6 @@ def gloo_threads() -> list[str] | None:
 
 def end_rank(out: Path, rank: int, record: dict) -> None:
     """A worker's last step: ends the process group and writes ``record`` with the gloo threads before and after."""
-    from trl_curriculum.cli_args import end_process_group
-
     record = {**record, "gloo_threads_before_end": gloo_threads()}
     end_process_group()
     record["gloo_threads_after_end"] = gloo_threads()
@@ -63,5 +64,8 @@ def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600) -> li
     for rank, record in enumerate(records):
         if record["gloo_threads_before_end"] is not None:
             assert record["gloo_threads_before_end"], f"rank {rank} saw no gloo thread: is this a gloo run?"
-            assert record["gloo_threads_after_end"] == [], f"rank {rank}: gloo threads outlived end_process_group"
+            assert record["gloo_threads_after_end"] == [], (
+                f"rank {rank}: gloo threads outlived end_process_group: something (a trainer, a DDP model) still held"
+                " the process group, so they would run into the interpreter's exit"
+            )
     return records

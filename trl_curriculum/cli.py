@@ -542,7 +542,7 @@ def main(argv=None) -> None:
         except REFUSALS as error:
             print(f"trl-curriculum grpo: {error}", file=sys.stderr)
             raise SystemExit(2) from None
-        end_process_group()  # a multi-process run (accelerate launch) joins gloo's threads here, not at exit
+        end_process_group()  # frees the group the trainer held, joining gloo's threads here, not in the exit
         return
     args = parser().parse_command(argv)
     try:

@@ -117,20 +117,21 @@ def run_script(main, parser, argv, prog: str) -> None:
 
 
 def end_process_group() -> None:
-    """Destroys the default process group if one is up, once every rank has reached this point.
+    """Ends the default process group once every rank has reached this point, and frees it.
 
     Call it once nothing references the trainer any more. A DDP-wrapped model holds the group, and a group still
-    held when it is destroyed keeps its gloo threads (the run loops and the TCP loop) running into the
-    interpreter's teardown, where the order in which things are freed is not fixed: one two-process CPU run in
-    tens aborted there after its work was done ("terminate called without an active exception", exit -6). The
-    garbage collection first frees a trainer left in reference cycles, so that destroying the group frees it and
-    joins its threads here; the barrier keeps a rank from tearing its connections down while a peer is still in
-    its last collective."""
+    held when it is destroyed (by ``destroy_process_group`` or ``Trainer.end``) keeps its gloo threads (the run
+    loops and the TCP loop) running until it is freed, at the latest in the interpreter's teardown, where the order
+    in which things are freed is not fixed. That is the likely cause of a rare abort of finished two-process CPU
+    runs ("terminate called without an active exception", exit -6): seen about once in tens in the test suite,
+    never on demand; the threads' survival is what was measured. The garbage collection frees a trainer left in
+    reference cycles, and with it the group, whose threads are then joined here; the barrier keeps a rank from
+    tearing its connections down while a peer is still in its last collective."""
     import gc
 
     import torch.distributed as dist
 
+    gc.collect()  # also frees a group that Trainer.end destroyed while the trainer still held it
     if dist.is_available() and dist.is_initialized():
-        gc.collect()
         dist.barrier()
         dist.destroy_process_group()

@@ -165,8 +165,9 @@ def main(script_args, training_args, model_args, dataset_args):
     )
     if training_args.push_to_hub:
         trainer.push_to_hub(dataset_name=script_args.dataset_name)
-    if hasattr(trainer, "end"):  # transformers >= 5.18: finish the trackers and the process group, as `trl grpo`
-        trainer.end()
+    # The trackers and the process group end, as in `trl grpo`; the group, still held by the trainer's model, is
+    # freed (and gloo's threads joined) once the trainer is gone: cli.main's end_process_group.
+    trainer.end()
     return trainer
 
 
