@@ -3,12 +3,8 @@
 import sys
 from pathlib import Path
 
-from factory import grpo_trainer, text_dataset
+from factory import grpo_trainer, row_reward, text_dataset
 from two_processes import end_rank
-
-
-def row_reward(completions, row_id, **kwargs):
-    return [float(r % 4 == 0) + 0.01 * (len(c) % 3) for r, c in zip(row_id, completions)]
 
 
 def train(out: Path, curriculum: str) -> tuple[int, dict]:

@@ -91,6 +91,12 @@ def grpo_trainer(
     )
 
 
+def row_reward(completions, row_id, **kwargs):
+    """Solved on every fourth row, with a little spread from the completion's length: a reward whose groups differ
+    by row, so the model-aware and adaptive curricula have something to track."""
+    return [float(r % 4 == 0) + 0.01 * (len(c) % 3) for r, c in zip(row_id, completions)]
+
+
 def synthetic_city(root, maps: int = 2, episodes: int = 16, size_m: float = 80.0, seed: int = 0):
     """A small synthetic CityNav in the official layout (see ``citynav.synth``)."""
     from citynav.synth import synthesize

@@ -11,13 +11,12 @@ from pathlib import Path
 from typing import NoReturn
 
 from .cli_args import (
-    REFUSALS,
     CommandParser,
     add_command,
-    end_process_group,
     non_negative_int,
     positive_float,
     positive_int,
+    run_command,
     unit_float,
 )
 from .difficulty.attention import LAYER_FUSIONS
@@ -537,19 +536,11 @@ def main(argv=None) -> None:
     if argv[:1] == ["grpo"]:  # TRL's own parser takes it from here (dataclass flags, --config YAML)
         from .grpo_script import run
 
-        try:
-            run(argv[1:])  # the trainer is dropped: a console script exits with sys.exit(main())
-        except REFUSALS as error:
-            print(f"trl-curriculum grpo: {error}", file=sys.stderr)
-            raise SystemExit(2) from None
-        end_process_group()  # frees the group the trainer held, joining gloo's threads here, not in the exit
+        # the trainer is dropped: a console script exits with sys.exit(main())
+        run_command(lambda: run(argv[1:]), "trl-curriculum grpo")
         return
     args = parser().parse_command(argv)
-    try:
-        args.run(args)
-    except REFUSALS as error:
-        print(f"trl-curriculum {args.command}: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
+    run_command(lambda: args.run(args), f"trl-curriculum {args.command}")
 
 
 if __name__ == "__main__":

@@ -102,18 +102,23 @@ def parse_config(parser, argv, **kwargs):
         raise ValueError(f"{config}: {error}") from None
 
 
-def run_script(main, parser, argv, prog: str) -> None:
-    """A recipe's entry point: ``main(*parsed)``, a refusal printed as ``prog: message`` and exit status 2; a
-    finished multi-process run ends its process group (``end_process_group``). What ``main`` returns (the trainer,
-    for tests that call ``main`` themselves) is dropped first: a model it holds would keep the group alive."""
+def run_command(call, prog: str) -> None:
+    """Runs ``call()``, a refusal printed as ``prog: message`` and exit status 2, then ends a multi-process run's
+    process group (``end_process_group``). What ``call`` returns (a recipe's trainer, for tests that call the
+    recipe's ``main`` themselves) is dropped first: a model it holds would keep the group alive."""
     import sys
 
     try:
-        main(*parse_config(parser, argv))
+        call()
     except REFUSALS as error:
         print(f"{prog}: {error}", file=sys.stderr)
         raise SystemExit(2) from None
     end_process_group()
+
+
+def run_script(main, parser, argv, prog: str) -> None:
+    """A recipe's entry point: ``main(*parsed)`` through ``run_command``."""
+    run_command(lambda: main(*parse_config(parser, argv)), prog)
 
 
 def end_process_group() -> None:
