@@ -36,7 +36,7 @@ Settings (``--setting``):
     CUDA_VISIBLE_DEVICES=0 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
     CUDA_VISIBLE_DEVICES=1 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
                                                      # one copy per GPU: the copies share the campaign's runs
-    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 12 steps, no claim
+    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 12 steps, float32, no claim
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
 benchmark resumes where it stopped (in the real-model settings a run killed mid-way, too: it checkpoints at every
@@ -287,7 +287,9 @@ def run_arm(
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="smoke test: 1 seed, 12 steps, small sets (no claim)")
+    parser.add_argument(
+        "--quick", action="store_true", help="smoke test: 1 seed, 12 steps, float32, small sets (no claim)"
+    )
     parser.add_argument("--setting", default="balanced", choices=list(SETTINGS), help="pool, model and reward")
     parser.add_argument("--pilot", action="store_true", help="the baselines only, and the seed count they call for")
     parser.add_argument(
@@ -323,8 +325,9 @@ def main():
     parser.add_argument(
         "--bf16",
         action=argparse.BooleanOptionalAction,
-        default=True,
-        help="train under bf16 autocast, TRL's default (--no-bf16: float32, a job of its own, its files named _fp32)",
+        default=None,
+        help="train under bf16 autocast, TRL's default (--no-bf16: float32, a job of its own, its files named _fp32; "
+        "--quick defaults to float32, which trains its tiny model ~10x faster on a CPU without native bfloat16)",
     )
     parser.add_argument(
         "--run-checkpoints",
@@ -340,6 +343,8 @@ def main():
         help="where the warm-started models go (large; reused by a resumed campaign)",
     )
     args = parser.parse_args()
+    if args.bf16 is None:
+        args.bf16 = not args.quick
     real = args.setting in ("smollm2-warm", "reasoning-gym")
     defaults = {"seeds": 3 if real else 5, "steps": 100 if real else 300, "eval_every": 10 if real else 25}
     defaults["prompts_per_step"] = 4 if real else 8

@@ -30,16 +30,16 @@ def test_curriculum_efficacy_quick(tmp_path):
         env={**os.environ, "HF_HUB_OFFLINE": "1"},
         capture_output=True,
         text=True,
-        timeout=1200,  # ~1.5 min here; machines differ up to 8x
+        timeout=1200,  # ~30 s here; machines differ up to 8x
     )
     assert result.returncode == 0, result.stderr[-3000:]
-    table = (tmp_path / "curriculum_efficacy.md").read_text()
+    table = (tmp_path / "curriculum_efficacy_fp32.md").read_text()
     for arm in ("uniform", "naive", "gaussian", "adaptive", "learnability", "thompson"):
         assert f"| {arm} | " in table
-    report = json.loads((tmp_path / "curriculum_efficacy.json").read_text())
+    report = json.loads((tmp_path / "curriculum_efficacy_fp32.json").read_text())
     assert len(report["runs"]) == 6 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 4, 8, 12
     assert all(0.0 <= run["frac_reward_zero_std"] <= 1.0 for run in report["runs"])
-    assert (tmp_path / "curriculum_efficacy.png").stat().st_size > 10000
+    assert (tmp_path / "curriculum_efficacy_fp32.png").stat().st_size > 10000
 
 
 def test_the_runs_file_is_resumed_only_for_the_same_job_and_arm_settings(tmp_path):
@@ -164,9 +164,10 @@ def test_group_statistics_split_zero_spread_groups_by_kind_and_half():
 
 def route_trial(tmp_path):
     efficacy = pytest.importorskip("curriculum_efficacy")
+    # float32: bf16 autocast on a CPU without native bfloat16 trains this model ~10x slower
     args = argparse.Namespace(
         pool=40, held_out=40, sft_steps=120, lr=None, online_weight=0.0, steps=12, eval_every=4,
-        prompts_per_step=8, generations=8, device="cpu", bf16=True,
+        prompts_per_step=8, generations=8, device="cpu", bf16=False,
     )  # fmt: skip
     setting = efficacy_settings.SETTINGS["balanced"]("balanced", args)
     return efficacy, args, setting, setting.prepare(0, tmp_path)
