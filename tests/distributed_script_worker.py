@@ -13,7 +13,9 @@ from two_processes import end_rank
 import trl_curriculum.cli_args as cli_args
 
 out, target, *rest = sys.argv[1:]
-cli_args.end_process_group = lambda: end_rank(Path(out), int(os.environ["RANK"]), {"ended_by": target})
+cli_args.end_process_group = lambda wait_for_peers=True: end_rank(
+    Path(out), int(os.environ["RANK"]), {"ended_by": target, "waited_for_peers": wait_for_peers}, wait_for_peers
+)
 if target == "-m":
     module, *arguments = rest
     sys.argv = [module, *arguments]

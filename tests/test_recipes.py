@@ -245,6 +245,26 @@ def test_two_process_trl_curriculum_grpo_frees_its_process_group(tmp_path):
     assert (tmp_path / "out" / "model.safetensors").exists()
 
 
+def test_a_two_process_refusal_exits_2_with_its_process_group_freed(tmp_path):
+    """A refusal once the group exists (here the trainer's check of the difficulty column) frees the group without
+    waiting for the other rank, so that gloo's threads do not run into the exit: the refusal reads as one."""
+    tokenizer = text_tokenizer()
+    build_causal_lm(tokenizer).save_pretrained(tmp_path / "model")
+    tokenizer.save_pretrained(tmp_path / "model")
+    rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
+    rows[5]["difficulty"] = 1.5
+    (tmp_path / "data.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    arguments = ["grpo", "--model_name_or_path", tmp_path / "model", "--dataset_name", tmp_path / "data.jsonl"]
+    arguments += ["--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian"]
+    arguments += ["--curriculum_difficulty_scale", "raw", "--output_dir", tmp_path / "out", "--max_steps", "2"]
+    arguments += ["--per_device_train_batch_size", "2", "--num_generations", "2", "--use_cpu", "true"]
+    arguments += ["--report_to", "none", "--bf16", "false"]
+    ranks = two_processes.launch(
+        "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29538, refusal="1.5"
+    )
+    assert [r["waited_for_peers"] for r in ranks] == [False, False]
+
+
 CONFIGS = sorted((RECIPES / "configs").rglob("*.yaml"))
 
 

@@ -35,16 +35,17 @@ def gloo_threads() -> list[str] | None:
     return sorted(name for name in names if "gloo" in name)
 
 
-def end_rank(out: Path, rank: int, record: dict) -> None:
+def end_rank(out: Path, rank: int, record: dict, wait_for_peers: bool = True) -> None:
     """A worker's last step: ends the process group and writes ``record`` with the gloo threads before and after."""
     record = {**record, "gloo_threads_before_end": gloo_threads()}
-    end_process_group()
+    end_process_group(wait_for_peers)
     record["gloo_threads_after_end"] = gloo_threads()
     (out / f"rank{rank}.json").write_text(json.dumps(record))
 
 
-def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600) -> list[dict]:
-    """Runs ``tests/<worker> out *args`` on two ranks and returns the records they wrote in ``out``, rank 0 first."""
+def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600, refusal: str | None = None) -> list[dict]:
+    """Runs ``tests/<worker> out *args`` on two ranks and returns the records they wrote in ``out``, rank 0 first;
+    with ``refusal``, a run expected to fail with that message printed (each rank exiting with status 2)."""
     env = {
         **os.environ,
         "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""),
@@ -59,7 +60,12 @@ def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600) -> li
         timeout=timeout_s,
     )
     written = [r for r in (0, 1) if (out / f"rank{r}.json").exists()]
-    assert result.returncode == 0, f"ranks that wrote their record: {written}\n{result.stderr[-3000:]}"
+    if refusal is None:
+        assert result.returncode == 0, f"ranks that wrote their record: {written}\n{result.stderr[-3000:]}"
+    else:
+        assert result.returncode != 0 and refusal in result.stderr, result.stderr[-3000:]
+        assert "exitcode  : 2 " in result.stderr, result.stderr[-3000:]  # the refusal's status, not an abort's
+    assert written == [0, 1], f"ranks that wrote their record: {written} (did each end its group?)"
     records = [json.loads((out / f"rank{r}.json").read_text()) for r in (0, 1)]
     for rank, record in enumerate(records):
         if record["gloo_threads_before_end"] is not None:

@@ -103,17 +103,24 @@ def parse_config(parser, argv, **kwargs):
 
 
 def run_command(call, prog: str) -> None:
-    """Runs ``call()``, a refusal printed as ``prog: message`` and exit status 2, then ends a multi-process run's
-    process group (``end_process_group``). What ``call`` returns (a recipe's trainer, for tests that call the
-    recipe's ``main`` themselves) is dropped first: a model it holds would keep the group alive."""
+    """Runs ``call()``, then ends a multi-process run's process group (``end_process_group``). What ``call``
+    returns (a recipe's trainer, for tests that call the recipe's ``main`` themselves) is dropped first: a model it
+    holds would keep the group alive. A refusal is printed as ``prog: message`` and exits with status 2, after
+    the group is freed without waiting for the other ranks (which may not refuse, or not at the same point): a
+    group left running into the interpreter's exit can abort it, and the refusal would read as a crash."""
     import sys
 
     try:
         call()
     except REFUSALS as error:
-        print(f"{prog}: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
-    end_process_group()
+        refusal = f"{prog}: {error}"
+    else:
+        end_process_group()
+        return
+    # out of the except block: the refusal's traceback, and the trainer its frames hold, are no longer referenced
+    print(refusal, file=sys.stderr)
+    end_process_group(wait_for_peers=False)
+    raise SystemExit(2)
 
 
 def run_script(main, parser, argv, prog: str) -> None:
@@ -121,8 +128,9 @@ def run_script(main, parser, argv, prog: str) -> None:
     run_command(lambda: main(*parse_config(parser, argv)), prog)
 
 
-def end_process_group() -> None:
-    """Ends the default process group once every rank has reached this point, and frees it.
+def end_process_group(wait_for_peers: bool = True) -> None:
+    """Ends the default process group once every rank has reached this point (without ``wait_for_peers``: at
+    once, as a rank that refused to go on does), and frees it.
 
     Call it once nothing references the trainer any more. A DDP-wrapped model holds the group, and a group still
     held when it is destroyed (by ``destroy_process_group`` or ``Trainer.end``) keeps its gloo threads (the run
@@ -138,5 +146,6 @@ def end_process_group() -> None:
 
     gc.collect()  # also frees a group that Trainer.end destroyed while the trainer still held it
     if dist.is_available() and dist.is_initialized():
-        dist.barrier()
+        if wait_for_peers:
+            dist.barrier()
         dist.destroy_process_group()
