@@ -36,7 +36,7 @@ Settings (``--setting``):
     CUDA_VISIBLE_DEVICES=0 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
     CUDA_VISIBLE_DEVICES=1 python benchmarks/curriculum_efficacy.py --setting smollm2-warm --device cuda &
                                                      # one copy per GPU: the copies share the campaign's runs
-    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 12 steps, float32, no claim
+    python benchmarks/curriculum_efficacy.py --quick    # smoke test (CI): 1 seed, 12 steps, no claim (files _quick)
 
 Each finished run is appended to ``<out>/<stem>.runs.jsonl`` (headed by the job's settings): an interrupted
 benchmark resumes where it stopped (in the real-model settings a run killed mid-way, too: it checkpoints at every
@@ -288,7 +288,9 @@ def run_arm(
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--quick", action="store_true", help="smoke test: 1 seed, 12 steps, float32, small sets (no claim)"
+        "--quick",
+        action="store_true",
+        help="smoke test: 1 seed, 12 steps, float32 unless --bf16, small sets (no claim; its files named _quick)",
     )
     parser.add_argument("--setting", default="balanced", choices=list(SETTINGS), help="pool, model and reward")
     parser.add_argument("--pilot", action="store_true", help="the baselines only, and the seed count they call for")
@@ -387,7 +389,9 @@ def main():
         BASE_ARMS[arm]["curriculum_sigma"] = args.sigma
     BASE_ARMS["adaptive"]["curriculum_online_weight"] = args.online_weight
     target = args.target if args.target is not None else setting.default_target[args.setting]
-    stem = "curriculum_efficacy" + setting.stem_suffix[args.setting] + ("" if args.bf16 else "_fp32")
+    # a smoke run's files are its own: never a real job's report, overwritten with a no-claim one
+    quick = "_quick" if args.quick else ""
+    stem = "curriculum_efficacy" + setting.stem_suffix[args.setting] + quick + ("" if args.bf16 else "_fp32")
     runs_path = out / f"{stem}.runs.jsonl"
     job = job_of(args, setting)
 

@@ -97,6 +97,12 @@ def row_reward(completions, row_id, **kwargs):
     return [float(r % 4 == 0) + 0.01 * (len(c) % 3) for r, c in zip(row_id, completions)]
 
 
+def refusing_reward(completions, answer, **kwargs):
+    """Refuses its first batch, as a reward that checks its columns refuses a malformed row: a refusal raised in
+    the middle of training, with the trainer's model already wrapped for DDP in a multi-process run."""
+    raise ValueError(f"refusing_reward: column 'answer' holds {type(answer[0]).__name__}s, not the kind it reads")
+
+
 def synthetic_city(root, maps: int = 2, episodes: int = 16, size_m: float = 80.0, seed: int = 0):
     """A small synthetic CityNav in the official layout (see ``citynav.synth``)."""
     from citynav.synth import synthesize

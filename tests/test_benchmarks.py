@@ -33,13 +33,13 @@ def test_curriculum_efficacy_quick(tmp_path):
         timeout=1200,  # ~30 s here; machines differ up to 8x
     )
     assert result.returncode == 0, result.stderr[-3000:]
-    table = (tmp_path / "curriculum_efficacy_fp32.md").read_text()
+    table = (tmp_path / "curriculum_efficacy_quick_fp32.md").read_text()
     for arm in ("uniform", "naive", "gaussian", "adaptive", "learnability", "thompson"):
         assert f"| {arm} | " in table
-    report = json.loads((tmp_path / "curriculum_efficacy_fp32.json").read_text())
+    report = json.loads((tmp_path / "curriculum_efficacy_quick_fp32.json").read_text())
     assert len(report["runs"]) == 6 and all(len(run["curve"]) == 4 for run in report["runs"])  # steps 0, 4, 8, 12
     assert all(0.0 <= run["frac_reward_zero_std"] <= 1.0 for run in report["runs"])
-    assert (tmp_path / "curriculum_efficacy_fp32.png").stat().st_size > 10000
+    assert (tmp_path / "curriculum_efficacy_quick_fp32.png").stat().st_size > 10000
 
 
 def test_the_runs_file_is_resumed_only_for_the_same_job_and_arm_settings(tmp_path):

@@ -246,23 +246,25 @@ def test_two_process_trl_curriculum_grpo_frees_its_process_group(tmp_path):
 
 
 def test_a_two_process_refusal_exits_2_with_its_process_group_freed(tmp_path):
-    """A refusal once the group exists (here the trainer's check of the difficulty column) frees the group without
-    waiting for the other rank, so that gloo's threads do not run into the exit: the refusal reads as one."""
+    """A refusal in the middle of training (a reward refusing its batch, with the model wrapped for DDP and held by
+    the refusal's traceback) frees the group without waiting for the other rank, so that gloo's threads do not run
+    into the exit: the refusal reads as one, in its line and in the launcher's summary."""
     tokenizer = text_tokenizer()
     build_causal_lm(tokenizer).save_pretrained(tmp_path / "model")
     tokenizer.save_pretrained(tmp_path / "model")
     rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
-    rows[5]["difficulty"] = 1.5
     (tmp_path / "data.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
     arguments = ["grpo", "--model_name_or_path", tmp_path / "model", "--dataset_name", tmp_path / "data.jsonl"]
-    arguments += ["--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian"]
-    arguments += ["--curriculum_difficulty_scale", "raw", "--output_dir", tmp_path / "out", "--max_steps", "2"]
-    arguments += ["--per_device_train_batch_size", "2", "--num_generations", "2", "--use_cpu", "true"]
-    arguments += ["--report_to", "none", "--bf16", "false"]
+    arguments += ["--reward_funcs", "factory.refusing_reward", "--curriculum", "gaussian"]
+    arguments += ["--output_dir", tmp_path / "out", "--max_steps", "2", "--per_device_train_batch_size", "2"]
+    arguments += ["--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true"]
+    arguments += ["--report_to", "none", "--save_strategy", "no", "--bf16", "false"]
+    message = "refusing_reward: column 'answer' holds strs, not the kind it reads"
     ranks = two_processes.launch(
-        "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29538, refusal="1.5"
-    )
-    assert [r["waited_for_peers"] for r in ranks] == [False, False]
+        "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29538,
+        refusal=("trl-curriculum grpo", message),
+    )  # fmt: skip
+    assert all(r["waited_for_peers"] is False for r in ranks)
 
 
 CONFIGS = sorted((RECIPES / "configs").rglob("*.yaml"))

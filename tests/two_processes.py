@@ -43,9 +43,15 @@ def end_rank(out: Path, rank: int, record: dict, wait_for_peers: bool = True) ->
     (out / f"rank{rank}.json").write_text(json.dumps(record))
 
 
-def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600, refusal: str | None = None) -> list[dict]:
-    """Runs ``tests/<worker> out *args`` on two ranks and returns the records they wrote in ``out``, rank 0 first;
-    with ``refusal``, a run expected to fail with that message printed (each rank exiting with status 2)."""
+def launch(
+    worker: str, out: Path, *args, port: int, timeout_s: int = 600, refusal: tuple[str, str] | None = None
+) -> list[dict]:
+    """Runs ``tests/<worker> out *args`` on two ranks and returns the records they wrote in ``out``, rank 0 first.
+
+    With ``refusal`` = ``(prog, message)``, a run expected to be refused: ``prog: message`` printed as a line, the
+    launcher's first failure a rank that exited with status 2 with the message in its summary, and the records of
+    the ranks that wrote one (the launcher stops the other ranks once one has exited, so a rank may be stopped
+    before its record)."""
     env = {
         **os.environ,
         "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""),
@@ -62,12 +68,16 @@ def launch(worker: str, out: Path, *args, port: int, timeout_s: int = 600, refus
     written = [r for r in (0, 1) if (out / f"rank{r}.json").exists()]
     if refusal is None:
         assert result.returncode == 0, f"ranks that wrote their record: {written}\n{result.stderr[-3000:]}"
+        assert written == [0, 1], f"ranks that wrote their record: {written} (did each end its group?)"
     else:
-        assert result.returncode != 0 and refusal in result.stderr, result.stderr[-3000:]
-        assert "exitcode  : 2 " in result.stderr, result.stderr[-3000:]  # the refusal's status, not an abort's
-    assert written == [0, 1], f"ranks that wrote their record: {written} (did each end its group?)"
-    records = [json.loads((out / f"rank{r}.json").read_text()) for r in (0, 1)]
-    for rank, record in enumerate(records):
+        prog, message = refusal
+        assert result.returncode != 0 and f"{prog}: {message}" in result.stderr.splitlines(), result.stderr[-3000:]
+        first_failure = result.stderr.split("Root Cause (first observed failure):")[-1]
+        assert "exitcode  : 2 " in first_failure, result.stderr[-3000:]  # the refusal's status, not an abort's
+        assert message in first_failure, result.stderr[-3000:]  # from the rank's error file
+        assert written, f"no rank wrote its record (did the refusing rank end its group?)\n{result.stderr[-3000:]}"
+    records = [json.loads((out / f"rank{r}.json").read_text()) for r in written]
+    for rank, record in zip(written, records):
         if record["gloo_threads_before_end"] is not None:
             assert record["gloo_threads_before_end"], f"rank {rank} saw no gloo thread: is this a gloo run?"
             assert record["gloo_threads_after_end"] == [], (

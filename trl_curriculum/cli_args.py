@@ -114,6 +114,7 @@ def run_command(call, prog: str) -> None:
         call()
     except REFUSALS as error:
         refusal = f"{prog}: {error}"
+        _record_for_the_launcher(refusal)
     else:
         end_process_group()
         return
@@ -121,6 +122,25 @@ def run_command(call, prog: str) -> None:
     print(refusal, file=sys.stderr)
     end_process_group(wait_for_peers=False)
     raise SystemExit(2)
+
+
+def _record_for_the_launcher(refusal: str) -> None:
+    """Writes ``refusal`` to the error file that torchrun (and ``accelerate launch``, which runs it) gives each rank,
+    where there is one, in its documented form (a message and a timestamp): the launcher's failure summary then
+    shows the refusal's line for this rank, not a bare exit status, and names this rank the first failure when its
+    refusal came before the other ranks' failures (as when the others fail on the connection it closes)."""
+    import json
+    import os
+    import time
+    from pathlib import Path
+
+    path = os.environ.get("TORCHELASTIC_ERROR_FILE")
+    if path:
+        record = {"message": {"message": refusal, "extraInfo": {"timestamp": str(int(time.time()))}}}
+        try:
+            Path(path).write_text(json.dumps(record))
+        except OSError:  # the summary is a courtesy: the refusal's own line is printed whatever happens here
+            pass
 
 
 def run_script(main, parser, argv, prog: str) -> None:
