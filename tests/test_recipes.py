@@ -225,19 +225,25 @@ def test_two_process_tiny_recipe_completes_and_frees_its_process_group(tmp_path)
     assert (tmp_path / "out" / "report" / "metrics.json").exists()
 
 
-def test_two_process_trl_curriculum_grpo_frees_its_process_group(tmp_path):
-    """`trl-curriculum grpo` ends with Trainer.end, which destroys the group while the trainer holds it: the CLI's
-    end_process_group, after the trainer is gone, must still free it."""
+def tiny_grpo_command(tmp_path, reward: str) -> list:
+    """``trl-curriculum grpo``'s arguments for 2 gaussian-curriculum steps of a tiny model on 24 rows, rewarded by
+    ``reward`` (a dotted path), written under ``tmp_path``."""
     tokenizer = text_tokenizer()
     build_causal_lm(tokenizer).save_pretrained(tmp_path / "model")
     tokenizer.save_pretrained(tmp_path / "model")
     rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
     (tmp_path / "data.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
     arguments = ["grpo", "--model_name_or_path", tmp_path / "model", "--dataset_name", tmp_path / "data.jsonl"]
-    arguments += ["--reward_funcs", "trl_curriculum.arithmetic.answer_match_reward", "--curriculum", "gaussian"]
+    arguments += ["--reward_funcs", reward, "--curriculum", "gaussian"]
     arguments += ["--output_dir", tmp_path / "out", "--max_steps", "2", "--per_device_train_batch_size", "2"]
     arguments += ["--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true"]
-    arguments += ["--report_to", "none", "--save_strategy", "no", "--bf16", "false"]
+    return arguments + ["--report_to", "none", "--save_strategy", "no", "--bf16", "false"]
+
+
+def test_two_process_trl_curriculum_grpo_frees_its_process_group(tmp_path):
+    """`trl-curriculum grpo` ends with Trainer.end, which destroys the group while the trainer holds it: the CLI's
+    end_process_group, after the trainer is gone, must still free it."""
+    arguments = tiny_grpo_command(tmp_path, "trl_curriculum.arithmetic.answer_match_reward")
     ranks = two_processes.launch(
         "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29537
     )
@@ -249,16 +255,7 @@ def test_a_two_process_refusal_exits_2_with_its_process_group_freed(tmp_path):
     """A refusal in the middle of training (a reward refusing its batch, with the model wrapped for DDP and held by
     the refusal's traceback) frees the group without waiting for the other rank, so that gloo's threads do not run
     into the exit: the refusal reads as one, in its line and in the launcher's summary."""
-    tokenizer = text_tokenizer()
-    build_causal_lm(tokenizer).save_pretrained(tmp_path / "model")
-    tokenizer.save_pretrained(tmp_path / "model")
-    rows = [{"prompt": f"item {i} :", "answer": str(i % 10), "difficulty": (i % 7) / 7} for i in range(24)]
-    (tmp_path / "data.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
-    arguments = ["grpo", "--model_name_or_path", tmp_path / "model", "--dataset_name", tmp_path / "data.jsonl"]
-    arguments += ["--reward_funcs", "factory.refusing_reward", "--curriculum", "gaussian"]
-    arguments += ["--output_dir", tmp_path / "out", "--max_steps", "2", "--per_device_train_batch_size", "2"]
-    arguments += ["--num_generations", "2", "--max_completion_length", "4", "--use_cpu", "true"]
-    arguments += ["--report_to", "none", "--save_strategy", "no", "--bf16", "false"]
+    arguments = tiny_grpo_command(tmp_path, "factory.refusing_reward")
     message = "refusing_reward: column 'answer' holds strs, not the kind it reads"
     ranks = two_processes.launch(
         "distributed_script_worker.py", tmp_path, "-m", "trl_curriculum.cli", *arguments, port=29538,

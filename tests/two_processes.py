@@ -48,10 +48,10 @@ def launch(
 ) -> list[dict]:
     """Runs ``tests/<worker> out *args`` on two ranks and returns the records they wrote in ``out``, rank 0 first.
 
-    With ``refusal`` = ``(prog, message)``, a run expected to be refused: ``prog: message`` printed as a line, the
-    launcher's first failure a rank that exited with status 2 with the message in its summary, and the records of
-    the ranks that wrote one (the launcher stops the other ranks once one has exited, so a rank may be stopped
-    before its record)."""
+    With ``refusal`` = ``(prog, message)``, a run expected to be refused: ``prog: message`` printed, a rank that
+    exited with status 2 and none that aborted, the message in the launcher's summary of its first failure, and
+    the records of the ranks that wrote one (the launcher stops the other ranks once one has exited, so a rank may
+    be stopped before its record, or in its exit)."""
     env = {
         **os.environ,
         "PYTHONPATH": str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""),
@@ -71,9 +71,11 @@ def launch(
         assert written == [0, 1], f"ranks that wrote their record: {written} (did each end its group?)"
     else:
         prog, message = refusal
-        assert result.returncode != 0 and f"{prog}: {message}" in result.stderr.splitlines(), result.stderr[-3000:]
+        # in the text, not as a line of its own: the two ranks' writes and progress bars interleave in one stream
+        assert result.returncode != 0 and f"{prog}: {message}" in result.stderr, result.stderr[-3000:]
+        # a rank may be stopped (SIGTERM) in its exit once the other has exited; none aborts (SIGABRT)
+        assert "exitcode  : 2 " in result.stderr and "exitcode  : -6" not in result.stderr, result.stderr[-3000:]
         first_failure = result.stderr.split("Root Cause (first observed failure):")[-1]
-        assert "exitcode  : 2 " in first_failure, result.stderr[-3000:]  # the refusal's status, not an abort's
         assert message in first_failure, result.stderr[-3000:]  # from the rank's error file
         assert written, f"no rank wrote its record (did the refusing rank end its group?)\n{result.stderr[-3000:]}"
     records = [json.loads((out / f"rank{r}.json").read_text()) for r in written]
