@@ -132,13 +132,14 @@ def _record_for_the_launcher(refusal: str) -> None:
     import json
     import os
     import time
-    from pathlib import Path
+
+    from .files import write_atomic
 
     path = os.environ.get("TORCHELASTIC_ERROR_FILE")
     if path:
         record = {"message": {"message": refusal, "extraInfo": {"timestamp": str(int(time.time()))}}}
         try:
-            Path(path).write_text(json.dumps(record))
+            write_atomic(path, json.dumps(record))
         except OSError:  # the summary is a courtesy: the refusal's own line is printed whatever happens here
             pass
 
