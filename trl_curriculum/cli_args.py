@@ -107,7 +107,8 @@ def run_command(call, prog: str) -> None:
     returns (a recipe's trainer, for tests that call the recipe's ``main`` themselves) is dropped first: a model it
     holds would keep the group alive. A refusal is printed as ``prog: message`` and exits with status 2, after
     the group is freed without waiting for the other ranks (which may not refuse, or not at the same point): a
-    group left running into the interpreter's exit can abort it, and the refusal would read as a crash."""
+    group left running into the interpreter's exit can abort it, and the refusal would read as a crash. If freeing
+    it fails, that is said on a second line and the status is still 2."""
     import sys
 
     try:
@@ -120,7 +121,10 @@ def run_command(call, prog: str) -> None:
         return
     # out of the except block: the refusal's traceback, and the trainer its frames hold, are no longer referenced
     print(refusal, file=sys.stderr)
-    end_process_group(wait_for_peers=False)
+    try:
+        end_process_group(wait_for_peers=False)
+    except Exception as error:  # the refusal stays the run's outcome: a group that would not end is a second line
+        print(f"{prog}: the process group could not be ended after the refusal: {error!r}", file=sys.stderr)
     raise SystemExit(2)
 
 
