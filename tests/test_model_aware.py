@@ -116,6 +116,51 @@ def test_the_sparse_thompson_draw_widens_past_groups_far_from_the_target(monkeyp
     assert len(set(picked.tolist())) == 8
 
 
+def sampled_rows(monkeypatch):
+    """The number of free rows whose pass rates the sparse Thompson draw samples, call by call."""
+    counts = []
+    sample = model_aware.Window.sample
+    monkeypatch.setattr(
+        model_aware.Window, "sample", lambda self, which, *a: counts.append(which.size) or sample(self, which, *a)
+    )
+    return counts
+
+
+def test_rows_piled_far_from_the_target_are_not_all_sampled(monkeypatch):
+    # a 0/1 column worth 100 observations, and a level learnt alike (its peers put every unseen row near 1): 64
+    # narrowing steps of 1/64 left 37% of the band, and the draw sampled every row
+    monkeypatch.setattr(model_aware, "_FULL_PASS_ROWS", 0)
+    counts = sampled_rows(monkeypatch)
+    rows = 20_000
+    binary = sampler(ThompsonSampler, rows, np.r_[np.zeros(rows // 2), np.ones(rows // 2)], prompts=8, strength=100.0)
+    assert len(set(binary.chunk_draw(0, 0).indices.tolist())) == 8
+    assert sum(counts) <= 2 * model_aware._WINDOW_ROWS
+    counts.clear()
+    learnt = sampler(ThompsonSampler, rows, prompts=40, strength=0.0, peer_strength=8.0)
+    seen = np.arange(0, rows, 100)
+    learnt.belief.observe(0, 0, seen, np.full(seen.size, 8.0), np.full(seen.size, 8.0))
+    picked = np.concatenate([learnt.chunk_draw(0, chunk).indices for chunk in range(1, 51)])
+    assert sum(counts) <= 50 * 2 * 2 * 40  # the window holds at most 2k rows of 80 a chunk: centre and ring
+    # every unseen row ties at a pass rate of ~1: a uniform choice among them, not the same rows chunk after chunk
+    assert np.isin(picked, seen).mean() < 0.05 and np.unique(picked).size > 0.9 * picked.size
+
+
+def test_thompsons_two_paths_agree_on_rows_piled_far_from_the_target(monkeypatch):
+    # rows near 0 and 1 (strong column levels at 0.02 and 0.98 beside 0 and 1), where the sparse path narrows far,
+    # against the pass over every row
+    difficulty = np.repeat([0.0, 0.02, 0.98, 1.0], 300)
+    observed = np.arange(0, difficulty.size, 7)
+    wins = np.where(difficulty[observed] < 0.5, 8.0, 0.0)
+    shares = []
+    for rows in (1 << 30, 0):
+        monkeypatch.setattr(model_aware, "_FULL_PASS_ROWS", rows)
+        draw = sampler(ThompsonSampler, difficulty.size, difficulty, prompts=4, strength=100.0)
+        draw.belief.observe(0, 0, observed, wins, np.full(observed.size, 8.0))
+        picked = np.concatenate([draw.chunk_draw(0, c).indices for c in range(1500)])
+        shares.append(np.bincount(picked // 300, minlength=4) / picked.size)
+    np.testing.assert_allclose(shares[0], shares[1], atol=0.035)  # ~4 standard errors of 6,000 picks
+
+
 @pytest.mark.parametrize("cls", [LearnabilitySampler, ThompsonSampler])
 def test_a_sampler_restored_mid_stream_draws_what_the_running_one_draws(monkeypatch, cls):
     monkeypatch.setattr(model_aware, "_FULL_PASS_ROWS", 0)
@@ -247,10 +292,9 @@ def test_two_processes_keep_identical_beliefs_and_draws(tmp_path, curriculum):
         ({"curriculum_target_pass_rate": 1.0}, r"curriculum_target_pass_rate must be a finite number in \(0, 1\)"),
         ({"curriculum_success_threshold": float("nan")}, "curriculum_success_threshold must be a finite number"),
         ({"curriculum_half_life_steps": -2.0}, "curriculum_half_life_steps must be a finite number > 0"),
-        (
-            {"curriculum_peer_strength": float("inf")},
-            r"curriculum_peer_strength must be a finite number in \[0, 1e6\]",
-        ),
+        ({"curriculum_peer_strength": float("inf")}, r"curriculum_peer_strength must be a finite number that is 0"),
+        # peers that tell anything are worth at least 1 (Jeffreys' mass): a cap below it would cap nothing
+        ({"curriculum_peer_strength": 0.5}, r"0 \(no pooling\) or in \[1, 1e6\].*got 0.5"),
         ({"curriculum_peer_bandwidth": -0.1}, "curriculum_peer_bandwidth must be a finite number >= 0"),
     ],
 )

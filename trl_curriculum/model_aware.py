@@ -24,8 +24,11 @@ from .samplers import CurriculumSampler
 # larger ones touch only the rows with evidence and the groups.
 _FULL_PASS_ROWS = 1 << 16
 _DENSE_OBSERVED = 0.25
-# Thompson's sparse path samples the pass rates of at most about this many rows without evidence per chunk.
+# Thompson's sparse path samples the pass rates of at most about this many rows without evidence per chunk (or
+# twice the chunk's prompts, if more).
 _WINDOW_ROWS = 64
+# The most steps that narrow Thompson's window (halving it, at worst, 2^-128 of its radius).
+_SPLIT_STEPS = 128
 
 
 class PassRateSampler(CurriculumSampler):
@@ -194,10 +197,13 @@ class ThompsonSampler(PassRateSampler):
     them fall within distance r of the target is Binomial(free rows, P(|theta - target| <= r)) and, given that
     count, their thetas are independent draws truncated to the window. A window that holds at least k free rows
     holds the chunk: it is found by widening a first guess (from the groups' densities at the target) while it
-    holds fewer, and narrowing it while it holds more than about ``_WINDOW_ROWS``, each step splitting the rows
-    of a band by their conditional probabilities (exact); only the window's rows are sampled (by the inverse CDF)
-    and put on random free rows of their groups. The rows with evidence compete within the window: the few whose
-    Thompson sample falls inside are drawn exactly by thinning (``_rows_within``), not by sampling every one.
+    holds fewer, and narrowing it while it holds more than about ``_WINDOW_ROWS`` (or 2k), each step splitting the
+    rows of a band by their conditional probabilities (exact); only the window's rows are sampled (by the inverse
+    CDF) and put on random free rows of their groups. The rows with evidence compete within the window: the few
+    whose Thompson sample falls inside are drawn exactly by thinning (``_rows_within``), not by sampling every one.
+    A window that cannot be narrowed below 1e-12 of its radius (rows tied at one pass rate, as a level solved alike
+    is under its peers) keeps a uniform share of its band's rows, free or with evidence, up to that limit: their
+    order there is a tie far below any difference of pass rate.
 
     Args:
         target (`float`, defaults to `0.5`): The pass rate aimed at, in (0, 1).
@@ -243,11 +249,15 @@ class ThompsonSampler(PassRateSampler):
             chance = np.divide(window.band(outer_r, wider), beyond, out=np.zeros_like(beyond), where=beyond > 0)
             inner_r, inner = outer_r, outer
             outer_r, outer = wider, outer + rng.binomial(free - outer, chance.clip(0.0, 1.0))
-        for _ in range(64):  # narrow: split the band between the radii (fewer than k within inner_r, k within outer_r)
+        # narrow: split the band between the radii (fewer than k within inner_r, k within outer_r) where about 2k
+        # rows are expected (at least 1/64 of the band), reaching twice as far after each split that found too few:
+        # rows piled far from the target (a level solved alike, a 0/1 column) are then reached in a few steps
+        limit, streak = max(_WINDOW_ROWS, 2 * k), 0
+        for _ in range(_SPLIT_STEPS):
             band = outer - inner
-            if outer.sum() <= _WINDOW_ROWS or outer_r - inner_r <= 1e-12 * outer_r:
+            if outer.sum() <= limit or outer_r - inner_r <= 1e-12 * outer_r:
                 break
-            share = min(max((2 * k - int(inner.sum())) / max(int(band.sum()), 1), 1 / 64), 0.5)
+            share = min(max((2 * k - int(inner.sum())) / max(int(band.sum()), 1), 1 / 64) * 2.0**streak, 0.5)
             middle_r = inner_r + share * (outer_r - inner_r)
             split = np.flatnonzero(band > 0)
             chance = np.zeros(band.size)
@@ -257,15 +267,24 @@ class ThompsonSampler(PassRateSampler):
             )
             middle = inner + rng.binomial(band, chance.clip(0.0, 1.0))
             if middle.sum() >= k:
-                outer_r, outer = middle_r, middle
+                outer_r, outer, streak = middle_r, middle, 0
             else:
-                inner_r, inner = middle_r, middle
+                inner_r, inner, streak = middle_r, middle, streak + 1
+        kept_share = 1.0  # of the band's rows, free or with evidence, whose pass rates are sampled
+        if outer.sum() > limit:  # a band 1e-12 of its radius wide and still too full: its rows tie far below any
+            # difference of pass rate, so which come first is a uniform choice: a uniform share of them, sampled
+            band = outer - inner
+            kept = rng.multivariate_hypergeometric(band, limit - int(inner.sum()))
+            kept_share, outer = kept.sum() / band.sum(), inner + kept
         # the window's free rows: `inner` within inner_r, the rest of `outer` in the band beyond it
         centre = np.repeat(np.arange(active.size), inner)
         ring = np.repeat(np.arange(active.size), outer - inner)
         label = np.concatenate([centre, ring])
         theta = np.concatenate([window.sample(centre, 0.0, inner_r, rng), window.sample(ring, inner_r, outer_r, rng)])
         own_theta, own_rows = self._rows_within(belief, outer_r, rng)
+        if kept_share < 1.0:  # the rows with evidence in the band are thinned alike
+            keep = (np.abs(own_theta - t) <= inner_r) | (rng.random(own_theta.size) < kept_share)
+            own_theta, own_rows = own_theta[keep], own_rows[keep]
         distance = np.concatenate([np.abs(theta - t), np.abs(own_theta - t)])
         is_free = np.concatenate([np.ones(label.size, dtype=bool), np.zeros(own_rows.size, dtype=bool)])
         source = np.concatenate([active[label], own_rows])
