@@ -155,6 +155,15 @@ def test_folding_drops_rows_past_the_horizon_and_changes_no_belief():
             np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
 
 
+def test_a_peer_strength_below_jeffreys_one_observation_is_refused():
+    # the peers' base is worth at least Jeffreys' one observation: 1e-9 pooled as much as 1, a jump from 0's none
+    for refused in (1e-9, 0.5, -1.0, 2e6):
+        with pytest.raises(ValueError, match=rf"0 \(no pooling\) or in \[1, 1e6\].*got {refused}"):
+            belief(peer_strength=refused)
+    for kept in (0.0, 1.0, 8.0):
+        assert belief(peer_strength=kept).peer_strength == kept
+
+
 def test_observations_with_more_successes_than_trials_are_refused():
     b = belief()
     with pytest.raises(ValueError, match=r"successes must lie in \[0, trials\], got 5.0 of 4.0"):
@@ -200,6 +209,50 @@ def test_a_checkpoint_restores_the_same_belief_and_refuses_what_it_cannot_contin
     late = {**arrays, "belief_last_seen": np.full_like(arrays["belief_last_seen"], 99)}
     with pytest.raises(ValueError, match="belief_last_seen"):
         belief(rows=20, prior_strength=4.0, peer_strength=8.0).load_state_dict(meta, late, 11, 11)
+
+
+def test_a_checkpoint_whose_log_does_not_add_up_is_refused():
+    """Fields that pass each check alone but not together: a resume from them would count chunks twice or fold
+    evidence out of order."""
+    b = belief(rows=20, half_life_steps=None)
+    for step in range(6):
+        b.observe(step, step, [step], [4.0], [4.0])
+        b.fold(step - 2)
+    meta, arrays = _saved(b)  # chunks 0-3 folded, 4-5 pending
+    fresh = lambda: belief(rows=20, half_life_steps=None)  # noqa: E731
+    fresh().load_state_dict(meta, arrays, 5, 5)
+    emptied = ("successes", "failures", "squared_weight_trials")
+    damaged = [
+        ({**meta, "last_chunk": 3}, arrays, r"'folded' \(4\) and 'pending_steps' \(2 observations\) hold more chunks"),
+        ({**meta, "folded": 9}, arrays, "hold more chunks than field 'last_chunk' \\(5\\)"),
+        ({**meta, "last_step": 4, "pending_steps": [4, 4]}, arrays, None),  # consistent: two chunks at one step
+        ({**meta, "pending_steps": [4, 4]}, arrays, r"'last_step' \(5\) is not the step of the newest pending"),
+        (meta, {**arrays, "belief_last_seen": np.full(4, 4)}, r"belief_last_seen' holds step 4, not before the first"),
+        (
+            meta,
+            {**arrays, **{f"belief_{name}": np.r_[0.0, arrays[f"belief_{name}"][1:]] for name in emptied}},
+            "holds row 0 with no trials",
+        ),
+    ]
+    for bad_meta, bad_arrays, message in damaged:
+        if message is None:
+            fresh().load_state_dict(bad_meta, bad_arrays, 5, 5)
+            continue
+        with pytest.raises(ValueError, match=message):
+            fresh().load_state_dict(bad_meta, bad_arrays, 5, 5)
+
+
+def test_a_state_dict_held_in_memory_is_not_changed_by_later_training():
+    b = belief(rows=20, decay=0.5)
+    b.observe(0, 0, [0], [4.0], [4.0])
+    b.observe(3, 1, [0], [4.0], [4.0])
+    b.fold(3)
+    meta, arrays = b.state_dict()
+    held = {key: value.copy() for key, value in arrays.items()}
+    b.observe(3, 2, [0], [0.0], [4.0])
+    b.fold(3)  # changes the evidence in place
+    for key, value in arrays.items():
+        np.testing.assert_array_equal(value, held[key], err_msg=key)
 
 
 def test_bad_settings_are_refused():

@@ -29,6 +29,9 @@ def test_tracker_ema_by_step_and_nan_rewards_are_ignored():
     assert restored.last_chunk == 1
     with pytest.raises(ValueError, match="last_chunk"):  # a chunk the checkpoint's steps never generated
         RewardTracker(5, weight=0.5).load_state_dict(meta, arrays, last_chunk_max=0, last_step_max=1)
+    held = arrays["tracker_base"].copy()
+    tracker.fold(1)  # changes the base in place: the state dict taken before keeps what it held
+    np.testing.assert_array_equal(arrays["tracker_base"], held)
 
 
 def test_observations_out_of_step_order_are_refused():

@@ -9,7 +9,8 @@ of a prompt observed since go on fading, already below ``2^-HORIZON_HALF_LIVES``
 
 - **the column**, ``n0 = prior_strength`` pseudo-observations at ``p0_i = 1 - d_i`` (the difficulty on the
   sampler's [0, 1] axis, rounded to ``1 / PRIOR_LEVELS``): evidence about the model at step 0, so it fades from
-  step 0, ``c_t = 2^(-t / column_half_life_steps)``, on a half-life of its own: a column scored on the starting
+  step 0, ``c_t = 2^(-t / column_half_life_steps)`` (0 past ``HORIZON_HALF_LIVES`` of them, like all evidence),
+  on a half-life of its own: a column scored on the starting
   model goes stale within the first steps, when the model learns how to answer at all (measured:
   ``benchmarks/selection_simulation.py``), while what training observes stays informative much longer. No
   column, or a flat one (it tells prompts apart by nothing), adds no pseudo-observations.
@@ -168,7 +169,8 @@ class PassRateBelief(StepKeyedLog):
         decay (`float`, defaults to `0.5`): Weight of a prompt's earlier evidence each time it is observed again,
             in (0, 1] (1: none beyond the fading in steps).
         peer_strength (`float`, defaults to `8.0`): The most observations a prompt's peers are worth in its
-            belief (>= 0; 0: no pooling, Jeffreys' prior as the base).
+            belief (0: no pooling, Jeffreys' prior as the base; else >= 1: peers that tell anything are worth at
+            least the one observation of Jeffreys' prior they replace).
         peer_bandwidth (`float`, defaults to `0.05`): Width of the kernel over the column's [0, 1] axis that
             weighs neighbouring levels' evidence in a prompt's peers (>= 0; 0: its own level only).
         success_threshold (`float` or `None`): Reward (in reward units) at or above which a completion counts as
@@ -206,8 +208,11 @@ class PassRateBelief(StepKeyedLog):
                 raise ValueError(f"curriculum_{name} must be a finite number > 0 (or None), got {value}.")
         if not 0.0 < decay <= 1.0:
             raise ValueError(f"curriculum_posterior_decay must lie in (0, 1], got {decay}.")
-        if not 0.0 <= peer_strength <= 1e6:
-            raise ValueError(f"curriculum_peer_strength must be a number in [0, 1e6], got {peer_strength}.")
+        if not (peer_strength == 0.0 or 1.0 <= peer_strength <= 1e6):
+            raise ValueError(
+                "curriculum_peer_strength must be 0 (no pooling) or in [1, 1e6] (peers are worth at least Jeffreys' "
+                f"one observation), got {peer_strength}."
+            )
         if not 0.0 <= peer_bandwidth < math.inf:
             raise ValueError(f"curriculum_peer_bandwidth must be a finite number >= 0, got {peer_bandwidth}.")
         super().__init__()
@@ -445,13 +450,9 @@ class PassRateBelief(StepKeyedLog):
     # -- checkpoints ----------------------------------------------------------------------------------------
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
         meta, arrays = self._log_state()
-        evidence = {
-            "belief_rows": self.rows,
-            "belief_successes": self.successes,
-            "belief_failures": self.failures,
-            "belief_squared_weight_trials": self.squared_weight_trials,
-            "belief_last_seen": self.last_seen,
-        }
+        # copies: later folds change the evidence in place, which would change a state dict held in memory
+        names = ("rows", "successes", "failures", "squared_weight_trials", "last_seen")
+        evidence = {f"belief_{name}": array for name, array in zip(names, self._base(copy=True))}
         return {**self.settings(), **meta}, {**evidence, **arrays}
 
     def load_state_dict(
@@ -484,5 +485,15 @@ class PassRateBelief(StepKeyedLog):
                 f"array 'belief_squared_weight_trials' holds {squared[at]!r} at position {at}, more than that row's "
                 f"trials {successes[at] + failures[at]!r}"
             )
+        empty = successes + failures <= 0  # a row enters the evidence with its trials, and they only fade
+        if empty.any():
+            raise ValueError(
+                f"array 'belief_rows' holds row {int(rows[empty][0])} with no trials (successes + failures 0)"
+            )
         last_seen = fields.array(arrays, "belief_last_seen", np.int64, low=0, high=self.last_step, size=rows.size)
+        if self.pending and last_seen.size and int(last_seen.max()) >= self.pending[0][0]:
+            raise ValueError(
+                f"array 'belief_last_seen' holds step {int(last_seen.max())}, not before the first pending observation "
+                f"(step {self.pending[0][0]}): the folded evidence must come before what is still pending"
+            )
         self._set_base((rows, successes, failures, squared, last_seen))

@@ -157,7 +157,8 @@ class CurriculumArguments:
             Learnability/Thompson: the most observations a prompt's peers (the other prompts of its column level
             and, by `curriculum_peer_bandwidth`, the neighbouring levels; every prompt without a column) are worth
             in its belief, as much as their pass rates agree: when training shows a level learnt, the level's
-            prompts not drawn since move with it. >= 0; 0: no pooling. `None`: 8 for thompson, 0 for learnability
+            prompts not drawn since move with it. 0: no pooling; else >= 1 (peers that tell anything are worth at
+            least the one observation of Jeffreys' prior they replace). `None`: 8 for thompson, 0 for learnability
             (pooling helped Thompson's selection when the model moves and did not help learnability's:
             `benchmarks/selection_simulation.py`).
         curriculum_peer_bandwidth (`float`, *optional*, defaults to `0.05`):
@@ -410,7 +411,10 @@ class CurriculumArguments:
                 _check_float(name, getattr(self, name), "> 0", lambda v: v > 0)
         if self.curriculum_peer_strength is not None:
             _check_float(
-                "curriculum_peer_strength", self.curriculum_peer_strength, "in [0, 1e6]", lambda v: 0 <= v <= 1e6
+                "curriculum_peer_strength",
+                self.curriculum_peer_strength,
+                "that is 0 (no pooling) or in [1, 1e6] (peers are worth at least Jeffreys' one observation)",
+                lambda v: v == 0 or 1 <= v <= 1e6,
             )
         _check_float("curriculum_peer_bandwidth", self.curriculum_peer_bandwidth, ">= 0", lambda v: v >= 0)
         _check_float("curriculum_learnability_floor", self.curriculum_learnability_floor, "> 0", lambda v: v > 0)

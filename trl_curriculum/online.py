@@ -71,7 +71,8 @@ class RewardTracker(StepKeyedLog):
 
     def state_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
         meta, arrays = self._log_state()
-        return {"weight": self.weight, **meta}, {"tracker_base": self.base, **arrays}
+        # a copy: later folds change the base in place, which would change a state dict held in memory
+        return {"weight": self.weight, **meta}, {"tracker_base": self._base(copy=True), **arrays}
 
     def load_state_dict(
         self, meta: dict, arrays: dict[str, np.ndarray], last_chunk_max: int, last_step_max: int

@@ -118,6 +118,11 @@ class StepKeyedLog:
         steps = fields.field(meta, "pending_steps")
         if not isinstance(steps, list):
             raise ValueError(f"field 'pending_steps' must be a list, got {steps!r}")
+        if folded + len(steps) > last_chunk + 1:  # every observation is a chunk of its own, keyed in stream order
+            raise ValueError(
+                f"fields 'folded' ({folded}) and 'pending_steps' ({len(steps)} observations) hold more chunks than "
+                f"field 'last_chunk' ({last_chunk}) reached: a resume would count some chunks twice"
+            )
         pending = []
         for i, step in enumerate(steps):
             step = fields.integer({"pending_steps": step}, "pending_steps", 0, last_step)
@@ -134,6 +139,10 @@ class StepKeyedLog:
             if pending and step < pending[-1][0]:
                 raise ValueError(f"field 'pending_steps' must be in step order, got {steps!r}")
             pending.append((step, *values))
+        if pending and pending[-1][0] != last_step:  # a fold keeps the newest observations, the last one among them
+            raise ValueError(
+                f"field 'last_step' ({last_step}) is not the step of the newest pending observation ({pending[-1][0]})"
+            )
         self.last_chunk, self.last_step, self.folded, self.pending = last_chunk, last_step, folded, pending
         self.restores += 1
 
