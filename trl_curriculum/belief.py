@@ -493,7 +493,7 @@ class PassRateBelief(StepKeyedLog):
         last_seen = fields.array(arrays, "belief_last_seen", np.int64, low=0, high=self.last_step, size=rows.size)
         if self.pending and last_seen.size and int(last_seen.max()) >= self.pending[0][0]:
             raise ValueError(
-                f"array 'belief_last_seen' holds step {int(last_seen.max())}, not before the first pending observation "
-                f"(step {self.pending[0][0]}): the folded evidence must come before what is still pending"
+                f"array 'belief_last_seen' holds step {int(last_seen.max())}, not before the first pending "
+                f"observation (step {self.pending[0][0]}): the folded evidence must come before what is still pending"
             )
         self._set_base((rows, successes, failures, squared, last_seen))
