@@ -13,7 +13,8 @@ belief's update of the chunk before (observe one chunk's outcomes, fold what no 
 dataset shares its group's belief), with the trainer's default belief (evidence fading with the steps, peers
 pooled by column level), on a pass-rate difficulty column (1 - k/8) and on a continuous one (``cont.``: as many
 groups as the belief has levels); ``no fade`` rows keep every observation (``curriculum_half_life_steps None``),
-so the rows with evidence grow with the run.
+so the rows with evidence grow with the run. ``thomp. 0/1 col.`` and ``thomp. learnt`` time Thompson's draw alone
+on pools whose free rows all lie far from the target (``piled_ms``), with the pass rates it samples per chunk.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from trl_curriculum import (
     UniformSampler,
 )
 from trl_curriculum.belief import PassRateBelief
+from trl_curriculum.beta import Window
 from trl_curriculum.config import default_belief_settings
 from trl_curriculum.model_aware import LearnabilitySampler, ThompsonSampler
 
@@ -131,6 +133,40 @@ def main():
                     f"{rows:>9} {label:>13} {ms:>9.4f} {ms / base_ms:>16.2f}   "
                     f"(+ update; {observed} rows with evidence)"
                 )
+        for pool, (ms, sampled) in (piled_ms(layout, min(chunks, 20)) if rows > 1 << 16 else {}).items():
+            print(
+                f"{rows:>9} {'thomp. ' + pool:>13} {ms:>9.4f} {ms / base_ms:>16.2f}   ({sampled} pass rates sampled)"
+            )
+
+
+def piled_ms(layout, chunks: int) -> dict[str, tuple[float, int]]:
+    """Thompson's sparse draw (datasets above 65,536 rows) where every free row lies far from the target, each
+    pool's belief held fixed:
+    ``{pool: (ms per chunk, pass rates sampled per chunk)}``. ``0/1 col.``: a column of 0s and 1s worth 100
+    observations, at step 0; ``learnt``: no column, every hundredth row observed 8 of 8 (its peers put the unseen
+    rows at a pass rate of ~1). The window search once stopped with every row still inside in both."""
+    rows = layout.num_rows
+    sampled = []
+    sample = Window.sample
+    Window.sample = lambda self, which, *a: sampled.append(which.size) or sample(self, which, *a)
+    try:
+        out = {}
+        for pool in ("0/1 col.", "learnt"):
+            column, strength = (np.arange(rows) % 2.0, 100.0) if pool == "0/1 col." else (None, 0.0)
+            belief = PassRateBelief(rows, prior_strength=strength, **default_belief_settings("thompson"))
+            sampler = ThompsonSampler(layout, column, belief=belief, difficulty_scale="raw", total_steps=10**6)
+            if pool == "learnt":
+                seen = np.arange(0, rows, 100)
+                belief.observe(0, 0, seen, np.full(seen.size, 8.0), np.full(seen.size, 8.0))
+            sampler.chunk_draw(0, 0)  # setup: the groups, the first belief
+            sampled.clear()
+            start = time.perf_counter()
+            for chunk in range(1, chunks + 1):
+                sampler.chunk_draw(0, chunk)
+            out[pool] = ((time.perf_counter() - start) / chunks * 1e3, sum(sampled) // chunks)
+        return out
+    finally:
+        Window.sample = sample
 
 
 if __name__ == "__main__":

@@ -134,13 +134,13 @@ def test_rows_piled_far_from_the_target_are_not_all_sampled(monkeypatch):
     rows = 20_000
     binary = sampler(ThompsonSampler, rows, np.r_[np.zeros(rows // 2), np.ones(rows // 2)], prompts=8, strength=100.0)
     assert len(set(binary.chunk_draw(0, 0).indices.tolist())) == 8
-    assert sum(counts) <= 2 * model_aware._WINDOW_ROWS
+    assert sum(counts) <= model_aware._WINDOW_ROWS  # centre and ring together: at most the window's limit
     counts.clear()
     learnt = sampler(ThompsonSampler, rows, prompts=40, strength=0.0, peer_strength=8.0)
     seen = np.arange(0, rows, 100)
     learnt.belief.observe(0, 0, seen, np.full(seen.size, 8.0), np.full(seen.size, 8.0))
     picked = np.concatenate([learnt.chunk_draw(0, chunk).indices for chunk in range(1, 51)])
-    assert sum(counts) <= 50 * 2 * 2 * 40  # the window holds at most 2k rows of 80 a chunk: centre and ring
+    assert sum(counts) <= 50 * 2 * 40  # at most 2k rows a chunk (k = 40 > 32), centre and ring together
     # every unseen row ties at a pass rate of ~1: a uniform choice among them, not the same rows chunk after chunk
     assert np.isin(picked, seen).mean() < 0.05 and np.unique(picked).size > 0.9 * picked.size
 
