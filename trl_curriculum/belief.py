@@ -73,6 +73,23 @@ def _faded(age, half_life: float | None) -> np.ndarray:
     return np.where(beyond, 0.0, weight) if beyond.any() else weight
 
 
+def _fade_by_age(half_life: float | None) -> np.ndarray | None:
+    """``_faded`` of every whole age from 0 to one step past the horizon (0 there); None without a half-life.
+    Evidence ages are whole optimizer steps, so fading them is a lookup: the same values, bit for bit, for a
+    fraction of an ``exp2`` over every row with evidence at every draw."""
+    if half_life is None:
+        return None
+    return _faded(np.arange(math.ceil(HORIZON_HALF_LIVES * half_life) + 2), half_life)
+
+
+def _faded_lookup(age, by_age: np.ndarray | None, half_life: float | None):
+    """``_faded(age, half_life)`` from its table ``by_age`` (``_fade_by_age``) where the ages are whole."""
+    age = np.asarray(age)
+    if by_age is None or age.dtype.kind not in "iu":
+        return _faded(age, half_life)
+    return by_age[np.minimum(np.maximum(age, 0), by_age.size - 1)]
+
+
 @dataclass(frozen=True)
 class PriorGroups:
     """The rows grouped by column level, built once per difficulty version.
@@ -225,6 +242,8 @@ class PassRateBelief(StepKeyedLog):
         self.horizon_steps = (
             None if self.half_life_steps is None else math.ceil(HORIZON_HALF_LIVES * self.half_life_steps)
         )
+        self._fade_by_age = _fade_by_age(self.half_life_steps)
+        self._column_fade_by_age = _fade_by_age(self.column_half_life_steps)
         # folded evidence: sorted rows, successes and failures faded to the step each row was last observed at
         self.rows = np.zeros(0, dtype=np.int64)
         self.successes = np.zeros(0)
@@ -246,11 +265,11 @@ class PassRateBelief(StepKeyedLog):
     def fade(self, age) -> np.ndarray:
         """The weight of an observed group ``age`` steps old (``2^(-age / half_life)``; 0 beyond the horizon; 1
         when nothing fades)."""
-        return _faded(age, self.half_life_steps)
+        return _faded_lookup(age, self._fade_by_age, self.half_life_steps)
 
     def column_weight(self, step: int) -> float:
         """What the column's pseudo-observations count at ``step`` (they describe step 0)."""
-        return float(_faded(step, self.column_half_life_steps))
+        return float(_faded_lookup(step, self._column_fade_by_age, self.column_half_life_steps))
 
     # -- evidence -------------------------------------------------------------------------------------------
     def outcomes(self, normalised: np.ndarray, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -316,23 +335,23 @@ class PassRateBelief(StepKeyedLog):
         of the fold), it becomes the base (copied: the carried one goes on changing in place) instead of applying
         the same observations a second time; both give the same arrays, bit for bit."""
         key, carried = self.through_key(through_step), self._carried
-        if carried is not None and carried[1] == self.restores and carried[0] == key and key > self.folded:
-            self._set_base(tuple(a.copy() for a in carried[2]))
+        current = carried is not None and carried[1] == self.restores
+        adopted = current and carried[0] == key and key > self.folded
+        if adopted:
             self.pending = self.pending[key - self.folded :]
             self.folded = key
         else:
             super().fold(through_step)
-        if self.horizon_steps is None:
-            return
-        if self.rows.size:
+        if current and self.horizon_steps is not None:  # the same rows leave it: still base + pending
+            live = through_step - carried[2][-1] <= self.horizon_steps
+            if not live.all():
+                self._carried = carried = (carried[0], carried[1], tuple(a[live] for a in carried[2]))
+        if adopted:  # already past the horizon's rows
+            self._set_base(tuple(a.copy() for a in carried[2]))
+        elif self.horizon_steps is not None and self.rows.size:
             live = through_step - self.last_seen <= self.horizon_steps
             if not live.all():
                 self._set_base(tuple(a[live] for a in self._base(copy=False)))
-        carried = self._carried
-        if carried is not None and carried[1] == self.restores:  # the same rows leave it: still base + pending
-            live = through_step - carried[2][-1] <= self.horizon_steps
-            if not live.all():
-                self._carried = (carried[0], carried[1], tuple(a[live] for a in carried[2]))
 
     def state_through(self, step: int):
         """The evidence after every observation made at steps <= ``step``: the state of the previous call carried
@@ -371,10 +390,10 @@ class PassRateBelief(StepKeyedLog):
         rows, wins, losses, squared = self._faded_evidence(step)
         group = groups.group_of_row[rows]
         count = groups.level.size
+        prompts = np.bincount(group, minlength=count)  # per level, its rows with evidence
         column = self.prior_strength * self.column_weight(step) if groups.informative else 0.0
-        column_alpha, column_beta = column * groups.level, column * (1.0 - groups.level)
         if self.peer_strength > 0 and rows.size:
-            sums = self._level_sums(groups, group, wins, losses, squared)
+            sums = self._level_sums(groups, group, prompts, wins, losses, squared)
             peer_wins, peer_losses = sums[3], sums[1] - sums[3]
             # what peers can be worth: their concentration (NaN: unknown) capped by peer_strength
             kappa = self._peer_concentration(sums)
@@ -387,23 +406,25 @@ class PassRateBelief(StepKeyedLog):
         else:
             group_alpha, group_beta = np.full(count, JEFFREYS), np.full(count, JEFFREYS)
             row_alpha, row_beta = np.full(rows.size, JEFFREYS), np.full(rows.size, JEFFREYS)
-        alpha = row_alpha + column_alpha[group] + wins
-        beta = row_beta + column_beta[group] + losses
-        free = groups.sizes - np.bincount(group, minlength=count)
-        return BeliefAt(step, groups, rows, alpha, beta, group_alpha + column_alpha, group_beta + column_beta, free)
+        if column > 0:  # (past the column's horizon it adds nothing: the same sums without it)
+            column_alpha, column_beta = column * groups.level, column * (1.0 - groups.level)
+            row_alpha, row_beta = row_alpha + column_alpha[group], row_beta + column_beta[group]
+            group_alpha, group_beta = group_alpha + column_alpha, group_beta + column_beta
+        free = groups.sizes - prompts
+        return BeliefAt(step, groups, rows, row_alpha + wins, row_beta + losses, group_alpha, group_beta, free)
 
     @staticmethod
-    def _level_sums(groups: PriorGroups, group, wins, losses, squared) -> np.ndarray:
+    def _level_sums(groups: PriorGroups, group, prompts, wins, losses, squared) -> np.ndarray:
         """Per level, kernel-weighted over the neighbouring levels: prompts with evidence, (faded) trials ``n``,
         ``n^2``, successes, ``n * rate^2``, each rate's noise in trials ``q / n`` (``q`` its squared-weight trials:
-        1 per prompt when nothing is faded) and ``q`` (rows ``0..6``)."""
+        1 per prompt when nothing is faded) and ``q`` (rows ``0..6``); ``prompts`` the levels' rows with evidence."""
         count = groups.level.size
         trials = wins + losses
         observed = trials > 0
         squared_rate_trials = np.divide(wins * wins, trials, out=np.zeros_like(trials), where=observed)
         noise = np.divide(squared, trials, out=np.zeros_like(trials), where=observed)
         values = (trials, trials * trials, wins, squared_rate_trials, noise, squared)
-        sums = [np.bincount(group, minlength=count).astype(np.float64)]
+        sums = [prompts.astype(np.float64)]
         sums += [np.bincount(group, v, minlength=count) for v in values]
         return np.stack(sums) @ groups.kernel.T
 
@@ -444,6 +465,9 @@ class PassRateBelief(StepKeyedLog):
         known = (evidence > 0) & ~np.isnan(cap)
         worth = np.maximum(np.fmin(cap, evidence), 2 * JEFFREYS)  # fmin: NaN (unknown) rows are replaced below
         share = (peer_wins + JEFFREYS) / (evidence + 2 * JEFFREYS)
+        if known.all():  # the usual case once training has observed a few groups
+            alpha = worth * share
+            return alpha, worth - alpha
         alpha = np.where(known, worth * share, JEFFREYS)
         return alpha, np.where(known, worth, 2 * JEFFREYS) - alpha
 
