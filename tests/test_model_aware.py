@@ -14,7 +14,7 @@ import two_processes
 from factory import StepRecorder, grpo_config, grpo_trainer, text_dataset
 
 import trl_curriculum.model_aware as model_aware
-from trl_curriculum.belief import PassRateBelief
+from trl_curriculum.belief import PassRateBelief, prior_groups
 from trl_curriculum.beta import spread_probability
 from trl_curriculum.layout import ChunkLayout
 from trl_curriculum.model_aware import LearnabilitySampler, ThompsonSampler
@@ -104,6 +104,39 @@ def test_thompsons_two_paths_draw_the_same_distribution(monkeypatch, target, str
     (dense_groups, dense_by), (sparse_groups, sparse_by) = histograms
     np.testing.assert_allclose(dense_groups, sparse_groups, atol=0.02)
     np.testing.assert_allclose(dense_by, sparse_by, atol=0.015)
+
+
+def test_thompsons_two_paths_agree_where_its_windows_are_narrow(monkeypatch):
+    # 20,000 rows: the sparse path's windows are narrow against every level's belief, so it counts and samples
+    # them by quadrature and rejection (no incomplete beta function), against the pass over every row
+    rng = np.random.default_rng(4)
+    difficulty = np.repeat([0.1, 0.4, 0.6, 0.9], 5000)
+    observed = rng.choice(difficulty.size, 2000, replace=False)  # a tenth: they compete for the window
+    wins = rng.integers(0, 9, observed.size).astype(float)
+    narrow = []
+    decide = model_aware.Window.narrow
+    monkeypatch.setattr(
+        model_aware.Window, "narrow", lambda self, r: narrow.append(decide(self, r).all()) or decide(self, r)
+    )
+    histograms = []
+    for rows in (1 << 30, 0):
+        monkeypatch.setattr(model_aware, "_FULL_PASS_ROWS", rows)
+        draw = sampler(ThompsonSampler, difficulty.size, difficulty, prompts=4, strength=6.0, target=0.3)
+        draw.belief.observe(0, 0, observed, wins, np.full(observed.size, 8.0))
+        picked = np.concatenate([draw.chunk_draw(0, c).indices for c in range(4000)])
+        seen = np.isin(picked, observed)
+        histograms.append(
+            (
+                np.bincount(picked[~seen] // 5000, minlength=4) / picked.size,
+                [seen[np.isin(picked, observed[wins == w])].sum() / picked.size for w in range(9)],
+                seen.mean(),
+            )
+        )
+    assert narrow and np.mean(narrow) > 0.99  # nearly every window of the sparse draws was narrow
+    (dense_groups, dense_by, dense_seen), (sparse_groups, sparse_by, sparse_seen) = histograms
+    np.testing.assert_allclose(dense_groups, sparse_groups, atol=0.02)
+    np.testing.assert_allclose(dense_by, sparse_by, atol=0.015)
+    assert abs(dense_seen - sparse_seen) < 0.012  # 3.3 standard errors of the difference over 16,000 picks each
 
 
 def test_the_sparse_thompson_draw_widens_past_groups_far_from_the_target(monkeypatch):
@@ -422,3 +455,18 @@ def test_an_infinite_reward_is_not_scored_as_the_scorer_reads_it(tmp_path):
     trainer.train()
     rows, wins, losses = trainer.curriculum_sampler.belief.evidence_through(99)
     assert rows.size and np.all(rows % 2 == 1)  # an infinite reward is no trial, never a success
+
+
+def test_free_rows_go_on_slots_distinct_and_uniform_even_when_a_group_is_nearly_exhausted():
+    groups = prior_groups(np.repeat([0.0, 1.0], [10, 1000]), 1010, 0.05, PassRateBelief.PRIOR_LEVELS)
+    observed = np.r_[np.arange(4), np.arange(10, 1008)]  # 6 of the first level free, 2 of the second
+    rng = np.random.default_rng(0)
+    counts = np.zeros(1010)
+    for _ in range(3000):
+        # p0 = 1 - difficulty: level 1.0 is group 1 (the ten rows), level 0.0 group 0 (the thousand)
+        rows = model_aware._free_rows_for_slots(groups, np.array([1, 0, 1, 1, 0]), observed, rng)
+        assert len(set(rows.tolist())) == 5 and not np.isin(rows, observed).any()
+        counts[rows] += 1
+    assert set(np.flatnonzero(counts).tolist()) == {4, 5, 6, 7, 8, 9, 1008, 1009}
+    np.testing.assert_allclose(counts[4:10] / 3000, 0.5, atol=0.04)  # 3 of 6 free rows each time
+    assert counts[1008] == counts[1009] == 3000  # the only two free rows of the thousand: both, every time

@@ -3,15 +3,17 @@
 - ``moments``: mean and standard deviation;
 - ``spread_probability``: the chance that a group of G completions has both a success and a failure, the only
   groups GRPO learns from;
-- ``Window``: the probability of the pass rates whose distance to a target lies in a band, computed on the tail
-  where it is small (no cancellation), and draws truncated to such a band by inverting the CDF (exact), for
-  Thompson's window search;
-- ``log_density``: the log density at a point.
+- ``Window``: the probability of the pass rates whose distance to a target lies in a band, and draws truncated to
+  such a band (both exact: by quadrature and rejection in windows narrow against the distribution, else by the
+  incomplete beta function on the tail where the mass is small, and its inverse), for Thompson's window search;
+- ``log_beta_lower``: a cheap lower bound of log B(alpha, beta), for thinning.
 
-The regularised incomplete beta function and its inverse are scipy's.
+The regularised incomplete beta function and its inverse are scipy's; the Gauss-Legendre nodes numpy's.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy import special
@@ -19,6 +21,13 @@ from scipy import special
 # Jeffreys' Beta(1/2, 1/2), the uninformative prior of a Bernoulli rate: one pseudo-observation in all, so a
 # prompt's first real outcomes decide where its belief lies.
 JEFFREYS = 0.5
+
+# Where a window is narrow against a Beta (see ``Window``): its radius at most this share of its distance to 0 and 1,
+# and its log density moving by at most this much across its radius. There a 5-point Gauss-Legendre rule
+# integrates the density to rounding (measured: ``tests/test_beta.py``).
+_NARROW_REACH = 0.01
+_NARROW_SLOPE = 0.25
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(5)
 
 
 def moments(alpha, beta) -> tuple[np.ndarray, np.ndarray]:
@@ -52,15 +61,65 @@ def survival(alpha, beta, x) -> np.ndarray:
 class Window:
     """Pass-rate windows around ``target`` for a fixed set of Beta(alpha, beta): the mass of the pass rates whose
     distance to the target lies within a radius, or in a band between two radii, and draws truncated to such a
-    band. The CDF and survival function at ``target -+ r`` are computed once per radius and kept (a window search
-    asks for the same radii again), and every mass is taken on the tail where it is small (no cancellation)."""
+    band.
+
+    Two exact ways, chosen per shape and radius:
+
+    - a window **narrow** against its Beta (``narrow``: its radius at most ``_NARROW_REACH`` of its distance to 0
+      and 1, and the log density moving by at most ``_NARROW_SLOPE`` across its radius) is integrated by a
+      5-point Gauss-Legendre rule, to the rounding of the log density (the log density is then a near-linear
+      function analytic far beyond the window, on which the rule converges geometrically: measured within 3e-15 of
+      adaptive quadrature for shapes up to 60, 7e-12 at 5,000 observations a side), and sampled by rejection from
+      the uniform (at least ``exp(-2 _NARROW_SLOPE)`` of proposals kept): no incomplete beta function, about a
+      tenth of its cost. Thompson's windows over large datasets are this narrow (a few 1e-6 at 1e6 rows);
+    - any other by the regularised incomplete beta function at the window's edges (scipy's), computed once per
+      radius and kept (a window search asks for the same radii again), each mass taken on the tail where it is
+      small (no cancellation), and draws by inverting the CDF."""
 
     def __init__(self, alpha, beta, target: float):
         self.alpha, self.beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
         self.target = float(target)
-        # the shapes at both edges, for one call
-        self._both = (np.concatenate((self.alpha, self.alpha)), np.concatenate((self.beta, self.beta)))
+        self._log_norm = special.betaln(self.alpha, self.beta)
+        self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, -self._log_norm), axis=1)  # for ``_mass``
         self._edges: dict[float, tuple] = {}
+        self._narrow: dict[float, np.ndarray] = {}
+
+    def log_density(self, x: float) -> np.ndarray:
+        """Every shape's log density at ``x`` in (0, 1)."""
+        return (self.alpha - 1.0) * np.log(x) + (self.beta - 1.0) * np.log1p(-x) - self._log_norm
+
+    def narrow(self, radius: float) -> np.ndarray:
+        """Which shapes the window of ``radius`` is narrow for (see the class): its mass and draws need no
+        incomplete beta function."""
+        cached = self._narrow.get(radius)
+        if cached is None:
+            low, high = self.target - radius, self.target + radius
+            if low <= 0.0 or high >= 1.0 or radius > _NARROW_REACH * min(low, 1.0 - high):
+                cached = np.zeros(self.alpha.size, dtype=bool)
+            else:
+                cached = radius * self._slope_bound(radius) <= _NARROW_SLOPE
+            self._narrow[radius] = cached
+        return cached
+
+    def _slope_bound(self, radius: float, which=slice(None)) -> np.ndarray:
+        """A bound of ``|d/dx log density|`` over the window of ``radius`` (inside (0, 1)): ``|a - 1| / x +
+        |b - 1| / (1 - x)`` at the window's worst ends."""
+        low, high = self.target - radius, self.target + radius
+        return np.abs(self.alpha[which] - 1.0) / low + np.abs(self.beta[which] - 1.0) / (1.0 - high)
+
+    def _masses(self, which, *intervals: tuple[float, float]) -> np.ndarray:
+        """The mass of each interval ``(low, high)`` for the shapes ``which`` (indices or a mask), by the
+        Gauss-Legendre rule, as ``(shapes, intervals)``: for windows narrow for them only. The log density at the
+        rule's nodes is one product of each shape's ``(a - 1, b - 1, -log B(a, b))`` with the nodes'
+        ``(log x, log(1 - x), 1)``."""
+        low, high = np.array(intervals, dtype=np.float64).T
+        half = 0.5 * (high - low)
+        points = ((0.5 * (high + low))[:, None] + half[:, None] * _GAUSS_NODES).ravel()
+        basis = np.ones((3, points.size))
+        np.log(points, out=basis[0])
+        np.log1p(-points, out=basis[1])
+        density = np.exp(self._terms[which] @ basis).reshape(-1, len(intervals), _GAUSS_NODES.size)
+        return (density @ _GAUSS_WEIGHTS) * half
 
     def _at(self, radius: float) -> tuple:
         """``(F, S)`` at ``target - radius`` and ``target + radius`` (each clipped to [0, 1]): four arrays."""
@@ -70,8 +129,8 @@ class Window:
             edges = [max(self.target - radius, 0.0), min(self.target + radius, 1.0)]
             if edges[0] == edges[1]:  # radius 0: one edge, computed once
                 a, b, edges = self.alpha, self.beta, edges[:1]
-            else:
-                a, b = self._both
+            else:  # the shapes at both edges, for one call
+                a, b = np.concatenate((self.alpha, self.alpha)), np.concatenate((self.beta, self.beta))
             points = np.repeat(np.array(edges), n)
             below = special.betainc(a, b, points)
             above = 1.0 - below  # exact enough where below <= 0.5; the upper tail computed where it is small
@@ -90,23 +149,73 @@ class Window:
 
     def band(self, inner: float, outer: float, subset=slice(None)) -> np.ndarray:
         """``P(inner < |p - target| <= outer)`` (``inner = 0``: the central window), for ``subset`` of the shapes."""
-        fi_lo, si_lo, fi_hi, si_hi = (v[subset] for v in self._at(inner))
-        fo_lo, so_lo, fo_hi, so_hi = (v[subset] for v in self._at(outer))
-        left = self._side((fi_lo, si_lo), (fo_lo, so_lo))
-        right = self._side((fi_hi, si_hi), (fo_hi, so_hi))
-        return np.clip(left + right, 0.0, 1.0)
+        which = np.arange(self.alpha.size)[subset]
+        narrow = self.narrow(outer)[which]
+        if narrow.all():  # Thompson's windows over large datasets (the rule's masses are positive)
+            return np.minimum(self._narrow_band(which, inner, outer), 1.0)
+        out = np.empty(which.size)
+        if narrow.any():
+            out[narrow] = self._narrow_band(which[narrow], inner, outer)
+        rest = which[~narrow]
+        fi_lo, si_lo, fi_hi, si_hi = (v[rest] for v in self._at(inner))
+        fo_lo, so_lo, fo_hi, so_hi = (v[rest] for v in self._at(outer))
+        out[~narrow] = self._side((fi_lo, si_lo), (fo_lo, so_lo)) + self._side((fi_hi, si_hi), (fo_hi, so_hi))
+        return np.clip(out, 0.0, 1.0)
+
+    def _narrow_band(self, which: np.ndarray, inner: float, outer: float) -> np.ndarray:
+        """``band`` for shapes the window is narrow for: one interval (``inner = 0``) or two."""
+        t = self.target
+        if inner == 0.0:
+            return self._masses(which, (t - outer, t + outer))[:, 0]
+        return self._masses(which, (t - outer, t - inner), (t + inner, t + outer)).sum(axis=1)
 
     def outside(self, radius: float) -> np.ndarray:
         """``P(|p - target| > radius)``: the two tails beyond the window."""
-        f_lo, _, _, s_hi = self._at(radius)
-        return np.clip(f_lo + s_hi, 0.0, 1.0)
+        narrow = self.narrow(radius)
+        out = np.empty(self.alpha.size)
+        if narrow.any():
+            out[narrow] = 1.0 - self._masses(narrow, (self.target - radius, self.target + radius))[:, 0]
+        if not narrow.all():
+            f_lo, _, _, s_hi = self._at(radius)
+            out[~narrow] = (f_lo + s_hi)[~narrow]
+        return np.clip(out, 0.0, 1.0)
 
     def sample(self, which: np.ndarray, inner: float, outer: float, rng: np.random.Generator) -> np.ndarray:
         """One draw for each index in ``which`` (into the shapes) from its Beta truncated to
-        ``inner < |p - target| <= outer`` (which must hold positive mass): a side chosen by its mass, then the CDF
-        (or the survival function, on the upper tail) inverted at a uniform point of the side's interval."""
+        ``inner < |p - target| <= outer`` (which must hold positive mass): a side chosen by its mass, then a point
+        of the side's interval, by rejection where the window is narrow, else by inverting the CDF."""
+        out = np.empty(which.size)
         if which.size == 0:
-            return np.zeros(0)
+            return out
+        narrow = self.narrow(outer)[which]
+        if narrow.any():
+            out[narrow] = self._sample_narrow(which[narrow], inner, outer, rng)
+        if not narrow.all():
+            out[~narrow] = self._sample_by_cdf(which[~narrow], inner, outer, rng)
+        return out
+
+    def _sample_narrow(self, which: np.ndarray, inner: float, outer: float, rng: np.random.Generator) -> np.ndarray:
+        """``sample`` in a window narrow for the shapes, by rejection: uniform points of the band (both sides alike,
+        each as wide) kept with probability ``exp(g(x) - g(t) - r s)`` (``g`` the log kernel, ``t`` the target, ``r``
+        the outer radius, ``s`` the slope bound: ``g(x) <= g(t) + r s`` by the mean value theorem), until each is
+        kept: the side comes with the point, by its mass."""
+        t, split = self.target, max(inner, 0.0)
+        a, b = self.alpha[which] - 1.0, self.beta[which] - 1.0
+        ceiling = a * math.log(t) + b * math.log1p(-t) + outer * self._slope_bound(outer, which)
+        out = np.empty(which.size)
+        pending = np.arange(which.size)
+        while pending.size:
+            signed = 2.0 * rng.random(pending.size) - 1.0  # the side by its sign, the distance past inner by its size
+            x = t + (outer * signed if split == 0.0 else np.copysign(split + np.abs(signed) * (outer - split), signed))
+            log_kernel = a[pending] * np.log(x) + b[pending] * np.log1p(-x)
+            kept = -rng.standard_exponential(pending.size) <= log_kernel - ceiling[pending]  # log of a uniform
+            out[pending[kept]] = x[kept]
+            pending = pending[~kept]
+        return out
+
+    def _sample_by_cdf(self, which: np.ndarray, inner: float, outer: float, rng: np.random.Generator) -> np.ndarray:
+        """``sample`` by inverting the CDF (or the survival function, on the upper tail) at a uniform point of the
+        chosen side's interval."""
         fi_lo, si_lo, fi_hi, si_hi = (v[which] for v in self._at(inner))
         fo_lo, so_lo, fo_hi, so_hi = (v[which] for v in self._at(outer))
         left = self._side((fi_lo, si_lo), (fo_lo, so_lo))
@@ -137,9 +246,3 @@ def log_beta_lower(alpha, beta) -> np.ndarray:
     total = alpha + beta
     bound = (alpha - 0.5) * np.log(alpha) + (beta - 0.5) * np.log(beta) - (total - 0.5) * np.log(total)
     return bound + (0.5 * np.log(2.0 * np.pi) - 1e-9) - 1.0 / (12.0 * total)  # 1e-9: rounding stays below
-
-
-def log_density(x: float, alpha, beta) -> np.ndarray:
-    """log of the Beta(alpha, beta) density at ``x`` in (0, 1)."""
-    alpha, beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
-    return (alpha - 1.0) * np.log(x) + (beta - 1.0) * np.log1p(-x) - special.betaln(alpha, beta)

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .belief import BeliefAt, PassRateBelief, PriorGroups
-from .beta import Window, log_beta_lower, log_density, moments, spread_probability
+from .beta import Window, log_beta_lower, moments, spread_probability
 from .samplers import CurriculumSampler
 
 # Datasets up to this size (or where this share of rows holds evidence) are drawn by one exact pass over every row;
@@ -29,6 +29,8 @@ _DENSE_OBSERVED = 0.25
 _WINDOW_ROWS = 64
 # The most steps that narrow Thompson's window (halving it, at worst, 2^-128 of its radius).
 _SPLIT_STEPS = 128
+# Rounds of uniform proposals that put free rows on a chunk's slots before a group's free rows are listed.
+_PROPOSAL_ROUNDS = 8
 
 
 class PassRateSampler(CurriculumSampler):
@@ -183,9 +185,7 @@ class LearnabilitySampler(PassRateSampler):
                 slot_group[slot] = g
         slots = np.flatnonzero(slot_group >= 0)
         if slots.size:
-            order = slots[np.argsort(slot_group[slots], kind="stable")]
-            which, counts = np.unique(slot_group[order], return_counts=True)
-            picked[order] = _free_rows_of_groups(groups, which, counts, rows, rng)
+            picked[slots] = _free_rows_for_slots(groups, slot_group[slots], rows, rng)
         return picked
 
 
@@ -198,9 +198,11 @@ class ThompsonSampler(PassRateSampler):
     count, their thetas are independent draws truncated to the window. A window that holds at least k free rows
     holds the chunk: it is found by widening a first guess (from the groups' densities at the target) while it
     holds fewer, and narrowing it while it holds more than about ``_WINDOW_ROWS`` (or 2k), each step splitting the
-    rows of a band by their conditional probabilities (exact); only the window's rows are sampled (by the inverse
-    CDF) and put on random free rows of their groups. The rows with evidence compete within the window: the few
-    whose Thompson sample falls inside are drawn exactly by thinning (``_rows_within``), not by sampling every one.
+    rows of a band by their conditional probabilities (exact); only the window's rows are sampled (by rejection
+    from the uniform in a window narrow against their belief, as at a million rows, else by the inverse CDF:
+    ``beta.Window``) and put on random free rows of their groups. The rows with evidence compete within the
+    window: the few whose Thompson sample falls inside are drawn exactly by thinning (``_rows_within``), not by
+    sampling every one.
     A window that cannot be narrowed below 1e-12 of its radius (rows tied at one pass rate, as a level solved alike
     is under its peers) keeps a uniform share of its band's rows, free or with evidence, up to that limit: their
     order there is a tie far below any difference of pass rate.
@@ -239,7 +241,7 @@ class ThompsonSampler(PassRateSampler):
         widest = max(t, 1.0 - t)  # every pass rate lies within it of the target
         # A window of free rows holding at least k of them holds the chunk: the rows with evidence compete within
         # it afterwards. A first guess where about 2k free rows are expected (the densities near the target).
-        rate = 2.0 * float((free * np.exp(log_density(t, a, b))).sum())
+        rate = 2.0 * float((free * np.exp(window.log_density(t))).sum())
         outer_r = min(widest, 2.0 * k / rate) if rate > 0 else widest
         outer = rng.binomial(free, window.band(0.0, outer_r))
         inner_r, inner = 0.0, np.zeros_like(outer)
@@ -293,9 +295,7 @@ class ThompsonSampler(PassRateSampler):
         chosen = source[top].copy()
         slots = np.flatnonzero(is_free[top])  # free rows of their groups, uniformly
         if slots.size:
-            order = slots[np.argsort(chosen[slots], kind="stable")]
-            groups, counts = np.unique(chosen[order], return_counts=True)
-            chosen[order] = _free_rows_of_groups(belief.groups, groups, counts, belief.rows, rng)
+            chosen[slots] = _free_rows_for_slots(belief.groups, chosen[slots], belief.rows, rng)
         return chosen
 
     def _rows_within(self, belief: BeliefAt, radius: float, rng) -> tuple[np.ndarray, np.ndarray]:
@@ -315,64 +315,63 @@ class ThompsonSampler(PassRateSampler):
             return theta[keep], rows[keep]
         # the kernel's peak over the window: at the target, plus the half-width times its largest slope there
         # (|a - 1| / x + |b - 1| / (1 - x) at the window's worst ends: the mean value theorem)
-        at_target = (alpha - 1.0) * math.log(self.target) + (beta - 1.0) * math.log1p(-self.target)
-        slope = np.abs(alpha - 1.0) / low + np.abs(beta - 1.0) / (1.0 - high)
+        shape_a, shape_b = alpha - 1.0, beta - 1.0
+        at_target = shape_a * math.log(self.target) + shape_b * math.log1p(-self.target)
+        slope = np.abs(shape_a) / low + np.abs(shape_b) / (1.0 - high)
         log_bound = at_target + radius * slope - log_beta_lower(alpha, beta)
-        flag = width * np.exp(np.minimum(log_bound, 700.0))
-        direct = np.flatnonzero(flag >= 1.0)
-        flagged = np.flatnonzero((flag < 1.0) & (rng.random(rows.size) < flag))
+        # flagged with probability width * exp(log_bound): an exponential variate above -log of it (no exp per row)
+        log_flag = log_bound + math.log(width)
+        direct = np.flatnonzero(log_flag >= 0.0)
+        flagged = np.flatnonzero((log_flag < 0.0) & (rng.standard_exponential(rows.size) > -log_flag))
         x = low + width * rng.random(flagged.size)
         a, b = alpha[flagged], beta[flagged]
         exact = np.array([math.lgamma(u) + math.lgamma(v) - math.lgamma(u + v) for u, v in zip(a, b)])
         log_actual = (a - 1.0) * np.log(x) + (b - 1.0) * np.log1p(-x) - exact
         accepted = rng.random(flagged.size) < np.exp(log_actual - log_bound[flagged])
+        if direct.size == 0:
+            return x[accepted], rows[flagged[accepted]]
         direct_theta = rng.beta(alpha[direct], beta[direct])
         near = np.abs(direct_theta - self.target) <= radius
         theta = np.concatenate([x[accepted], direct_theta[near]])
         return theta, np.concatenate([rows[flagged[accepted]], rows[direct[near]]])
 
 
-def _free_rows_of_groups(groups: PriorGroups, which: np.ndarray, counts: np.ndarray, observed: np.ndarray, rng):
-    """``counts[i]`` distinct rows of group ``which[i]`` each, uniformly among its rows without evidence, in group
-    order: proposals for every group in one draw, rows with evidence and repeats rejected (most rows are free); a
-    group short of rows after it is drawn again alone (``_free_rows``)."""
-    extra = 2 * counts + 8
-    group = np.repeat(which, extra)
-    starts, sizes = groups.starts[group], groups.sizes[group]
-    proposal = groups.members[starts + (rng.random(group.size) * sizes).astype(np.int64)]
-    keep = np.ones(proposal.size, dtype=bool)
-    if observed.size:
-        at = np.minimum(np.searchsorted(observed, proposal), observed.size - 1)
-        keep = observed[at] != proposal
-    _, first = np.unique(proposal, return_index=True)  # a row belongs to one group: repeats are within it
-    first = np.sort(first[keep[first]])
-    position = np.searchsorted(which, group[first])  # the group's index, in proposal (group) order
-    rank = np.arange(first.size) - np.searchsorted(position, position)
-    taken = first[rank < counts[position]]
-    if np.bincount(np.searchsorted(which, group[taken]), minlength=which.size).tolist() != counts.tolist():
-        return np.concatenate(
-            [_free_rows(groups, int(g), int(c), observed, rng) for g, c in zip(which.tolist(), counts.tolist())]
-        )
-    return proposal[taken]
+def _free_rows_for_slots(groups: PriorGroups, slot_group: np.ndarray, observed: np.ndarray, rng) -> np.ndarray:
+    """One distinct row per slot, uniformly among the rows of the slot's group that hold no evidence
+    (``observed``, sorted): a uniform proposal per open slot, round after round, a proposal kept unless it holds
+    evidence or is a row already taken (most rows are free, so a round or two fill every slot); slots still open
+    after ``_PROPOSAL_ROUNDS`` rounds (a group nearly exhausted) are filled from their group's remaining free rows,
+    listed. Sequential uniform draws without replacement either way: every assignment of distinct free rows to
+    the slots is equally likely."""
+    picked = np.full(slot_group.size, -1, dtype=np.int64)
+    taken: set[int] = set()
+    open_slots = np.arange(slot_group.size)
+    for _ in range(_PROPOSAL_ROUNDS):
+        group = slot_group[open_slots]
+        proposal = groups.members[
+            groups.starts[group] + (rng.random(group.size) * groups.sizes[group]).astype(np.int64)
+        ]
+        free = ~_holds_evidence(proposal, observed)
+        still = []
+        for slot, row, ok in zip(open_slots.tolist(), proposal.tolist(), free.tolist()):
+            if ok and row not in taken:
+                taken.add(row)
+                picked[slot] = row
+            else:
+                still.append(slot)
+        if not still:
+            return picked
+        open_slots = np.asarray(still, dtype=np.int64)
+    for g in np.unique(slot_group[open_slots]).tolist():
+        slots = open_slots[slot_group[open_slots] == g]
+        members = groups.rows_of(g)
+        left = members[~_holds_evidence(members, observed) & ~np.isin(members, list(taken))]
+        picked[slots] = rng.choice(left, size=slots.size, replace=False)
+    return picked
 
 
-def _free_rows(groups: PriorGroups, group: int, count: int, observed: np.ndarray, rng) -> np.ndarray:
-    """``count`` distinct rows of ``group`` chosen uniformly among those without evidence (``observed``, sorted):
-    by rejection (most rows are free), or from the explicit free rows when few are."""
-    members = groups.rows_of(group)
-    picked: list[int] = []
-    seen: set[int] = set()
-    for _ in range(8):
-        proposal = members[rng.integers(members.size, size=2 * count + 8)]
-        if observed.size:
-            at = np.minimum(np.searchsorted(observed, proposal), observed.size - 1)
-            proposal = proposal[observed[at] != proposal]
-        for row in proposal.tolist():
-            if row not in seen:
-                seen.add(row)
-                picked.append(row)
-                if len(picked) == count:
-                    return np.asarray(picked, dtype=np.int64)
-    free = members[~np.isin(members, observed) & ~np.isin(members, list(seen))]
-    rest = rng.choice(free, size=count - len(picked), replace=False)
-    return np.concatenate([np.asarray(picked, dtype=np.int64), rest.astype(np.int64)])
+def _holds_evidence(rows: np.ndarray, observed: np.ndarray) -> np.ndarray:
+    """Which of ``rows`` are among ``observed`` (sorted)."""
+    if observed.size == 0:
+        return np.zeros(rows.size, dtype=bool)
+    return observed[np.minimum(np.searchsorted(observed, rows), observed.size - 1)] == rows
