@@ -114,9 +114,9 @@ def test_thompsons_two_paths_agree_where_its_windows_are_narrow(monkeypatch):
     observed = rng.choice(difficulty.size, 2000, replace=False)  # a tenth: they compete for the window
     wins = rng.integers(0, 9, observed.size).astype(float)
     narrow = []
-    decide = model_aware.Window.narrow
+    decide = model_aware.Window._narrowness  # (mask, any) per radius asked
     monkeypatch.setattr(
-        model_aware.Window, "narrow", lambda self, r: narrow.append(decide(self, r).all()) or decide(self, r)
+        model_aware.Window, "_narrowness", lambda self, r: narrow.append(decide(self, r)[0].all()) or decide(self, r)
     )
     histograms = []
     for rows in (1 << 30, 0):

@@ -91,14 +91,18 @@ class Window:
     def narrow(self, radius: float) -> np.ndarray:
         """Which shapes the window of ``radius`` is narrow for (see the class): its mass and draws need no
         incomplete beta function."""
+        return self._narrowness(radius)[0]
+
+    def _narrowness(self, radius: float) -> tuple[np.ndarray, bool]:
+        """``(narrow(radius), whether any shape is)``, computed once per radius."""
         cached = self._narrow.get(radius)
         if cached is None:
             low, high = self.target - radius, self.target + radius
             if low <= 0.0 or high >= 1.0 or radius > _NARROW_REACH * min(low, 1.0 - high):
-                cached = np.zeros(self.alpha.size, dtype=bool)
+                mask = np.zeros(self.alpha.size, dtype=bool)
             else:
-                cached = radius * self._slope_bound(radius) <= _NARROW_SLOPE
-            self._narrow[radius] = cached
+                mask = radius * self._slope_bound(radius) <= _NARROW_SLOPE
+            cached = self._narrow[radius] = (mask, bool(mask.any()))
         return cached
 
     def _slope_bound(self, radius: float, which=slice(None)) -> np.ndarray:
@@ -149,18 +153,25 @@ class Window:
 
     def band(self, inner: float, outer: float, subset=slice(None)) -> np.ndarray:
         """``P(inner < |p - target| <= outer)`` (``inner = 0``: the central window), for ``subset`` of the shapes."""
+        mask, some = self._narrowness(outer)
+        if not some:
+            return self._wide_band(inner, outer, subset)
         which = np.arange(self.alpha.size)[subset]
-        narrow = self.narrow(outer)[which]
+        narrow = mask[which]
         if narrow.all():  # Thompson's windows over large datasets (the rule's masses are positive)
             return np.minimum(self._narrow_band(which, inner, outer), 1.0)
         out = np.empty(which.size)
-        if narrow.any():
-            out[narrow] = self._narrow_band(which[narrow], inner, outer)
-        rest = which[~narrow]
-        fi_lo, si_lo, fi_hi, si_hi = (v[rest] for v in self._at(inner))
-        fo_lo, so_lo, fo_hi, so_hi = (v[rest] for v in self._at(outer))
-        out[~narrow] = self._side((fi_lo, si_lo), (fo_lo, so_lo)) + self._side((fi_hi, si_hi), (fo_hi, so_hi))
-        return np.clip(out, 0.0, 1.0)
+        out[narrow] = np.minimum(self._narrow_band(which[narrow], inner, outer), 1.0)
+        out[~narrow] = self._wide_band(inner, outer, which[~narrow])
+        return out
+
+    def _wide_band(self, inner: float, outer: float, subset) -> np.ndarray:
+        """``band`` from the incomplete beta function at the edges."""
+        fi_lo, si_lo, fi_hi, si_hi = (v[subset] for v in self._at(inner))
+        fo_lo, so_lo, fo_hi, so_hi = (v[subset] for v in self._at(outer))
+        left = self._side((fi_lo, si_lo), (fo_lo, so_lo))
+        right = self._side((fi_hi, si_hi), (fo_hi, so_hi))
+        return np.clip(left + right, 0.0, 1.0)
 
     def _narrow_band(self, which: np.ndarray, inner: float, outer: float) -> np.ndarray:
         """``band`` for shapes the window is narrow for: one interval (``inner = 0``) or two."""
@@ -171,25 +182,27 @@ class Window:
 
     def outside(self, radius: float) -> np.ndarray:
         """``P(|p - target| > radius)``: the two tails beyond the window."""
-        narrow = self.narrow(radius)
-        out = np.empty(self.alpha.size)
-        if narrow.any():
-            out[narrow] = 1.0 - self._masses(narrow, (self.target - radius, self.target + radius))[:, 0]
-        if not narrow.all():
+        mask, some = self._narrowness(radius)
+        if not some:
             f_lo, _, _, s_hi = self._at(radius)
-            out[~narrow] = (f_lo + s_hi)[~narrow]
+            return np.clip(f_lo + s_hi, 0.0, 1.0)
+        out = np.empty(self.alpha.size)
+        out[mask] = 1.0 - self._masses(mask, (self.target - radius, self.target + radius))[:, 0]
+        if not mask.all():
+            f_lo, _, _, s_hi = self._at(radius)
+            out[~mask] = (f_lo + s_hi)[~mask]
         return np.clip(out, 0.0, 1.0)
 
     def sample(self, which: np.ndarray, inner: float, outer: float, rng: np.random.Generator) -> np.ndarray:
         """One draw for each index in ``which`` (into the shapes) from its Beta truncated to
         ``inner < |p - target| <= outer`` (which must hold positive mass): a side chosen by its mass, then a point
         of the side's interval, by rejection where the window is narrow, else by inverting the CDF."""
+        mask, some = self._narrowness(outer)
+        if which.size == 0 or not some:
+            return self._sample_by_cdf(which, inner, outer, rng) if which.size else np.zeros(0)
+        narrow = mask[which]
         out = np.empty(which.size)
-        if which.size == 0:
-            return out
-        narrow = self.narrow(outer)[which]
-        if narrow.any():
-            out[narrow] = self._sample_narrow(which[narrow], inner, outer, rng)
+        out[narrow] = self._sample_narrow(which[narrow], inner, outer, rng)
         if not narrow.all():
             out[~narrow] = self._sample_by_cdf(which[~narrow], inner, outer, rng)
         return out
