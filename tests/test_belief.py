@@ -45,6 +45,25 @@ def test_evidence_fades_with_the_steps_whether_or_not_the_prompt_is_seen_again()
     assert b.evidence_through(21 + horizon)[0].size == 0  # past the horizon: no evidence at all
 
 
+def test_fading_by_table_or_one_by_one_gives_the_same_weights_and_a_long_half_life_builds_no_table():
+    # whole ages come from a table of the weights up to the horizon; a half-life of ten million steps would need
+    # 60 million entries, so its ages are faded one by one (it once allocated gigabytes at construction)
+    ages = np.array([0, 1, 5, 59, 60, 61, 1000])
+    for half_life in (10.0, 1e7):
+        b = belief(half_life_steps=half_life, column_half_life_steps=half_life * 10)
+        expected = np.where(ages > np.ceil(HORIZON_HALF_LIVES * half_life), 0.0, np.exp2(-ages / half_life))
+        assert b.fade(ages).tolist() == expected.tolist() == b.fade(ages.astype(float)).tolist()
+        assert b.column_weight(5) == float(np.exp2(-5 / (half_life * 10)))
+    assert belief(half_life_steps=10.0)._fade_by_age is not None and belief(half_life_steps=1e7)._fade_by_age is None
+
+
+def test_a_single_row_given_as_a_scalar_is_an_observation():
+    b = belief()
+    b.observe(0, 0, 5, 3.0, G)
+    rows, wins, losses = b.evidence_through(0)
+    assert rows.tolist() == [5] and wins.tolist() == [3.0] and losses.tolist() == [5.0]
+
+
 def test_per_visit_decay_multiplies_earlier_evidence_on_a_revisit_only():
     b = belief(half_life_steps=None, decay=0.5)
     b.observe(0, 0, [1], [4.0], [4.0])

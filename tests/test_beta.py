@@ -65,9 +65,9 @@ def test_narrow_windows_integrate_the_density_to_rounding(shape):
         assert window.narrow(outer).all()
         dist = stats.beta(a, b)
         for inner in (0.0, outer / 3):
-            expected = sum(
-                integrate.quad(dist.pdf, lo, hi, epsabs=0, epsrel=1e-13)[0]
-                for lo, hi in ((0.5 - outer, 0.5 - inner), (0.5 + inner, 0.5 + outer))
+            expected = sum(  # over offsets from the target: 0.5 - outer would round the band's width
+                integrate.quad(lambda d: dist.pdf(0.5 + d), lo, hi, epsabs=0, epsrel=1e-13)[0]
+                for lo, hi in ((-outer, -inner), (inner, outer))
             )
             assert window.band(inner, outer)[0] == pytest.approx(expected, rel=1e-10, abs=1e-300)
 
@@ -75,6 +75,8 @@ def test_narrow_windows_integrate_the_density_to_rounding(shape):
 def test_windows_are_narrow_only_away_from_the_ends_and_where_the_density_is_flat_enough():
     window = Window([3.0, 3.0, 5000.0], [7.0, 7.0, 5000.0], 0.5)
     assert window.narrow(1e-4).tolist() == [True, True, False]  # 5000 observations: the density moves too fast
+    # past 1e4 observations the log density at the target rounds worse than the incomplete beta function: never
+    assert Window([6000.0, 4000.0], [5000.0, 5000.0], 0.5).narrow(1e-9).tolist() == [False, True]
     assert not Window([3.0], [7.0], 0.995).narrow(1e-4).any()  # the window reaches within 100 radii of 1
     # a search over mixed shapes takes each its own way, and agrees with the incomplete beta function
     np.testing.assert_allclose(

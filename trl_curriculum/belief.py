@@ -46,6 +46,8 @@ from .step_log import StepKeyedLog
 # worth an eighth of one) holds none: the rows with evidence are then those observed within the horizon, however
 # long the run.
 HORIZON_HALF_LIVES = 6
+# The most ages a fade table holds (half a megabyte): half-lives up to ~10,900 steps, far beyond any run's.
+_FADE_TABLE_AGES = 1 << 16
 
 
 def _insert_sorted(arrays: tuple[np.ndarray, ...], at: np.ndarray, values: tuple) -> tuple[np.ndarray, ...]:
@@ -74,10 +76,11 @@ def _faded(age, half_life: float | None) -> np.ndarray:
 
 
 def _fade_by_age(half_life: float | None) -> np.ndarray | None:
-    """``_faded`` of every whole age from 0 to one step past the horizon (0 there); None without a half-life.
+    """``_faded`` of every whole age from 0 to one step past the horizon (0 there); None without a half-life, or
+    with one so long that the table would outgrow ``_FADE_TABLE_AGES`` (the ages are then faded one by one).
     Evidence ages are whole optimizer steps, so fading them is a lookup: the same values, bit for bit, for a
     fraction of an ``exp2`` over every row with evidence at every draw."""
-    if half_life is None:
+    if half_life is None or math.ceil(HORIZON_HALF_LIVES * half_life) + 2 > _FADE_TABLE_AGES:
         return None
     return _faded(np.arange(math.ceil(HORIZON_HALF_LIVES * half_life) + 2), half_life)
 

@@ -13,8 +13,6 @@ The regularised incomplete beta function and its inverse are scipy's; the Gauss-
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy import special
 
@@ -27,6 +25,9 @@ JEFFREYS = 0.5
 # integrates the density to rounding (measured: ``tests/test_beta.py``).
 _NARROW_REACH = 0.01
 _NARROW_SLOPE = 0.25
+# ... and for shapes of at most this many observations in all: beyond, the log density at the target (terms of ~n
+# that cancel) rounds to more than the incomplete beta function's error (~1e-10 at 1e6 observations against ~1e-11)
+_NARROW_OBSERVATIONS = 1e4
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(5)
 
 
@@ -66,12 +67,14 @@ class Window:
     Two exact ways, chosen per shape and radius:
 
     - a window **narrow** against its Beta (``narrow``: its radius at most ``_NARROW_REACH`` of its distance to 0
-      and 1, and the log density moving by at most ``_NARROW_SLOPE`` across its radius) is integrated by a
-      5-point Gauss-Legendre rule, to the rounding of the log density (the log density is then a near-linear
-      function analytic far beyond the window, on which the rule converges geometrically: measured within 3e-15 of
-      adaptive quadrature for shapes up to 60, 7e-12 at 5,000 observations a side), and sampled by rejection from
-      the uniform (at least ``exp(-2 _NARROW_SLOPE)`` of proposals kept): no incomplete beta function, about a
-      tenth of its cost. Thompson's windows over large datasets are this narrow (a few 1e-6 at 1e6 rows);
+      and 1, the log density moving by at most ``_NARROW_SLOPE`` across its radius, at most
+      ``_NARROW_OBSERVATIONS`` in ``alpha + beta``) is integrated by a 5-point Gauss-Legendre rule on the log
+      density's change from the target (near-linear there, and analytic far beyond the window, on which the rule
+      converges geometrically), to the rounding of the log density at the target: measured within 6e-15 of
+      adaptive quadrature for shapes up to 60, 7e-12 at 5,000 observations a side. It is sampled by rejection from
+      the uniform (at least ``exp(-2 _NARROW_SLOPE)`` of proposals kept, the bound exact: it is on the change from
+      the target too): no incomplete beta function, about a tenth of its cost. Thompson's windows over large
+      datasets are this narrow (a few 1e-6 at 1e6 rows);
     - any other by the regularised incomplete beta function at the window's edges (scipy's), computed once per
       radius and kept (a window search asks for the same radii again), each mass taken on the tail where it is
       small (no cancellation), and draws by inverting the CDF."""
@@ -80,7 +83,9 @@ class Window:
         self.alpha, self.beta = np.asarray(alpha, dtype=np.float64), np.asarray(beta, dtype=np.float64)
         self.target = float(target)
         self._log_norm = special.betaln(self.alpha, self.beta)
-        self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, -self._log_norm), axis=1)  # for ``_mass``
+        # for ``_masses``: the log density at an offset d from the target is log f(t) + (a - 1) log(1 + d / t) +
+        # (b - 1) log(1 - d / (1 - t)), each shape's three factors times the offset's three terms
+        self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, self.log_density(self.target)), axis=1)
         self._edges: dict[float, tuple] = {}
         self._narrow: dict[float, np.ndarray] = {}
 
@@ -101,7 +106,9 @@ class Window:
             if low <= 0.0 or high >= 1.0 or radius > _NARROW_REACH * min(low, 1.0 - high):
                 mask = np.zeros(self.alpha.size, dtype=bool)
             else:
-                mask = radius * self._slope_bound(radius) <= _NARROW_SLOPE
+                mask = (radius * self._slope_bound(radius) <= _NARROW_SLOPE) & (
+                    self.alpha + self.beta <= _NARROW_OBSERVATIONS
+                )
             cached = self._narrow[radius] = (mask, bool(mask.any()))
         return cached
 
@@ -111,18 +118,19 @@ class Window:
         low, high = self.target - radius, self.target + radius
         return np.abs(self.alpha[which] - 1.0) / low + np.abs(self.beta[which] - 1.0) / (1.0 - high)
 
-    def _masses(self, which, *intervals: tuple[float, float]) -> np.ndarray:
-        """The mass of each interval ``(low, high)`` for the shapes ``which`` (indices or a mask), by the
-        Gauss-Legendre rule, as ``(shapes, intervals)``: for windows narrow for them only. The log density at the
-        rule's nodes is one product of each shape's ``(a - 1, b - 1, -log B(a, b))`` with the nodes'
-        ``(log x, log(1 - x), 1)``."""
-        low, high = np.array(intervals, dtype=np.float64).T
+    def _masses(self, which, *offsets: tuple[float, float]) -> np.ndarray:
+        """The mass of each interval ``(low, high)`` of offsets from the target (``target + low`` to ``target +
+        high``) for the shapes ``which`` (indices or a mask), by the Gauss-Legendre rule, as ``(shapes,
+        intervals)``: for windows narrow for them only. The log density at the rule's nodes is one product of each
+        shape's ``(a - 1, b - 1, log f(t))`` with the nodes' ``(log(1 + d / t), log(1 - d / (1 - t)), 1)``."""
+        t = self.target
+        low, high = np.array(offsets, dtype=np.float64).T
         half = 0.5 * (high - low)
-        points = ((0.5 * (high + low))[:, None] + half[:, None] * _GAUSS_NODES).ravel()
-        basis = np.ones((3, points.size))
-        np.log(points, out=basis[0])
-        np.log1p(-points, out=basis[1])
-        density = np.exp(self._terms[which] @ basis).reshape(-1, len(intervals), _GAUSS_NODES.size)
+        nodes = ((0.5 * (high + low))[:, None] + half[:, None] * _GAUSS_NODES).ravel()
+        basis = np.ones((3, nodes.size))
+        np.log1p(nodes / t, out=basis[0])
+        np.log1p(-nodes / (1.0 - t), out=basis[1])
+        density = np.exp(self._terms[which] @ basis).reshape(-1, len(offsets), _GAUSS_NODES.size)
         return (density @ _GAUSS_WEIGHTS) * half
 
     def _at(self, radius: float) -> tuple:
@@ -175,10 +183,9 @@ class Window:
 
     def _narrow_band(self, which: np.ndarray, inner: float, outer: float) -> np.ndarray:
         """``band`` for shapes the window is narrow for: one interval (``inner = 0``) or two."""
-        t = self.target
         if inner == 0.0:
-            return self._masses(which, (t - outer, t + outer))[:, 0]
-        return self._masses(which, (t - outer, t - inner), (t + inner, t + outer)).sum(axis=1)
+            return self._masses(which, (-outer, outer))[:, 0]
+        return self._masses(which, (-outer, -inner), (inner, outer)).sum(axis=1)
 
     def outside(self, radius: float) -> np.ndarray:
         """``P(|p - target| > radius)``: the two tails beyond the window."""
@@ -187,7 +194,7 @@ class Window:
             f_lo, _, _, s_hi = self._at(radius)
             return np.clip(f_lo + s_hi, 0.0, 1.0)
         out = np.empty(self.alpha.size)
-        out[mask] = 1.0 - self._masses(mask, (self.target - radius, self.target + radius))[:, 0]
+        out[mask] = 1.0 - self._masses(mask, (-radius, radius))[:, 0]
         if not mask.all():
             f_lo, _, _, s_hi = self._at(radius)
             out[~mask] = (f_lo + s_hi)[~mask]
@@ -208,21 +215,22 @@ class Window:
         return out
 
     def _sample_narrow(self, which: np.ndarray, inner: float, outer: float, rng: np.random.Generator) -> np.ndarray:
-        """``sample`` in a window narrow for the shapes, by rejection: uniform points of the band (both sides alike,
-        each as wide) kept with probability ``exp(g(x) - g(t) - r s)`` (``g`` the log kernel, ``t`` the target, ``r``
-        the outer radius, ``s`` the slope bound: ``g(x) <= g(t) + r s`` by the mean value theorem), until each is
-        kept: the side comes with the point, by its mass."""
+        """``sample`` in a window narrow for the shapes, by rejection: uniform points ``t + d`` of the band (both
+        sides alike, each as wide) kept with probability ``exp(g(t + d) - g(t) - r s)`` (``g`` the log kernel, ``t``
+        the target, ``r`` the outer radius, ``s`` the slope bound: ``g(t + d) - g(t) <= r s`` by the mean value
+        theorem, computed as that change so the bound holds to rounding), until each is kept: the side comes with
+        the point, by its mass."""
         t, split = self.target, max(inner, 0.0)
         a, b = self.alpha[which] - 1.0, self.beta[which] - 1.0
-        ceiling = a * math.log(t) + b * math.log1p(-t) + outer * self._slope_bound(outer, which)
+        ceiling = outer * self._slope_bound(outer, which)
         out = np.empty(which.size)
         pending = np.arange(which.size)
         while pending.size:
             signed = 2.0 * rng.random(pending.size) - 1.0  # the side by its sign, the distance past inner by its size
-            x = t + (outer * signed if split == 0.0 else np.copysign(split + np.abs(signed) * (outer - split), signed))
-            log_kernel = a[pending] * np.log(x) + b[pending] * np.log1p(-x)
-            kept = -rng.standard_exponential(pending.size) <= log_kernel - ceiling[pending]  # log of a uniform
-            out[pending[kept]] = x[kept]
+            offset = outer * signed if split == 0.0 else np.copysign(split + np.abs(signed) * (outer - split), signed)
+            change = a[pending] * np.log1p(offset / t) + b[pending] * np.log1p(-offset / (1.0 - t))
+            kept = -rng.standard_exponential(pending.size) <= change - ceiling[pending]  # log of a uniform
+            out[pending[kept]] = t + offset[kept]
             pending = pending[~kept]
         return out
 

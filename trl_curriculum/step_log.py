@@ -58,7 +58,7 @@ class StepKeyedLog:
                 "arrive in step order (chunks are generated in stream order)."
             )
         values = tuple(np.asarray(a, dtype=kind) for a, (_, kind) in zip(arrays, self.ARRAYS))
-        if len(set(values[0].tolist())) != values[0].size:  # a chunk's few rows: cheaper than np.unique
+        if len(set(values[0].ravel().tolist())) != values[0].size:  # a chunk's few rows: cheaper than np.unique
             raise ValueError(
                 f"An observation's rows must be distinct (a chunk draws without replacement), got {values[0]}."
             )
@@ -131,7 +131,7 @@ class StepKeyedLog:
             ]
             if len({v.size for v in values}) != 1:
                 raise ValueError(f"observation {i}'s arrays differ in length")
-            if len(set(values[0].tolist())) != values[0].size:  # a chunk's few rows: cheaper than np.unique
+            if len(set(values[0].ravel().tolist())) != values[0].size:  # a chunk's few rows: cheaper than np.unique
                 raise ValueError(f"observation {i}'s rows must be distinct, got {values[0]}")
             problem = self._check_observation(tuple(values))
             if problem is not None:
