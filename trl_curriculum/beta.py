@@ -87,7 +87,7 @@ class Window:
         # (b - 1) log(1 - d / (1 - t)), each shape's three factors times the offset's three terms
         self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, self.log_density(self.target)), axis=1)
         self._edges: dict[float, tuple] = {}
-        self._narrow: dict[float, np.ndarray] = {}
+        self._narrow: dict[float, tuple[np.ndarray, bool]] = {}
 
     def log_density(self, x: float) -> np.ndarray:
         """Every shape's log density at ``x`` in (0, 1)."""
@@ -204,9 +204,11 @@ class Window:
         """One draw for each index in ``which`` (into the shapes) from its Beta truncated to
         ``inner < |p - target| <= outer`` (which must hold positive mass): a side chosen by its mass, then a point
         of the side's interval, by rejection where the window is narrow, else by inverting the CDF."""
+        if which.size == 0:
+            return np.zeros(0)
         mask, some = self._narrowness(outer)
-        if which.size == 0 or not some:
-            return self._sample_by_cdf(which, inner, outer, rng) if which.size else np.zeros(0)
+        if not some:
+            return self._sample_by_cdf(which, inner, outer, rng)
         narrow = mask[which]
         out = np.empty(which.size)
         out[narrow] = self._sample_narrow(which[narrow], inner, outer, rng)
