@@ -6,7 +6,8 @@
 - ``Window``: the probability of the pass rates whose distance to a target lies in a band, and draws truncated to
   such a band (both exact: by quadrature and rejection in windows narrow against the distribution, else by the
   incomplete beta function on the tail where the mass is small, and its inverse), for Thompson's window search;
-- ``log_beta_lower``: a cheap lower bound of log B(alpha, beta), for thinning.
+- ``log_density_slope_bound`` and ``log_beta_lower``: bounds of the log density's slope and of log B(alpha, beta),
+  for rejection and thinning.
 
 The regularised incomplete beta function and its inverse are scipy's; the Gauss-Legendre nodes numpy's.
 """
@@ -85,7 +86,8 @@ class Window:
         self._log_norm = special.betaln(self.alpha, self.beta)
         # for ``_masses``: the log density at an offset d from the target is log f(t) + (a - 1) log(1 + d / t) +
         # (b - 1) log(1 - d / (1 - t)), each shape's three factors times the offset's three terms
-        self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, self.log_density(self.target)), axis=1)
+        self.log_density_at_target = self.log_density(self.target)
+        self._terms = np.stack((self.alpha - 1.0, self.beta - 1.0, self.log_density_at_target), axis=1)
         self._edges: dict[float, tuple] = {}
         self._narrow: dict[float, tuple[np.ndarray, bool]] = {}
 
@@ -113,10 +115,8 @@ class Window:
         return cached
 
     def _slope_bound(self, radius: float, which=slice(None)) -> np.ndarray:
-        """A bound of ``|d/dx log density|`` over the window of ``radius`` (inside (0, 1)): ``|a - 1| / x +
-        |b - 1| / (1 - x)`` at the window's worst ends."""
-        low, high = self.target - radius, self.target + radius
-        return np.abs(self.alpha[which] - 1.0) / low + np.abs(self.beta[which] - 1.0) / (1.0 - high)
+        """``log_density_slope_bound`` of the shapes ``which`` over the window of ``radius``."""
+        return log_density_slope_bound(self.alpha[which], self.beta[which], self.target - radius, self.target + radius)
 
     def _masses(self, which, *offsets: tuple[float, float]) -> np.ndarray:
         """The mass of each interval ``(low, high)`` of offsets from the target (``target + low`` to ``target +
@@ -259,6 +259,12 @@ class Window:
         low = np.where(go_right, self.target + inner, self.target - outer).clip(0.0, 1.0)
         high = np.where(go_right, self.target + outer, self.target - inner).clip(0.0, 1.0)
         return np.clip(out, low, high)
+
+
+def log_density_slope_bound(alpha, beta, low: float, high: float) -> np.ndarray:
+    """A bound of ``|d/dx log density|`` of Beta(alpha, beta) over ``[low, high]`` inside (0, 1): ``|a - 1| / x +
+    |b - 1| / (1 - x)`` at the interval's worst ends."""
+    return np.abs(alpha - 1.0) / low + np.abs(beta - 1.0) / (1.0 - high)
 
 
 def log_beta_lower(alpha, beta) -> np.ndarray:

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .belief import BeliefAt, PassRateBelief, PriorGroups
-from .beta import Window, log_beta_lower, moments, spread_probability
+from .beta import Window, log_beta_lower, log_density_slope_bound, moments, spread_probability
 from .samplers import CurriculumSampler
 
 # Datasets up to this size (or where this share of rows holds evidence) are drawn by one exact pass over every row;
@@ -241,7 +241,7 @@ class ThompsonSampler(PassRateSampler):
         widest = max(t, 1.0 - t)  # every pass rate lies within it of the target
         # A window of free rows holding at least k of them holds the chunk: the rows with evidence compete within
         # it afterwards. A first guess where about 2k free rows are expected (the densities near the target).
-        rate = 2.0 * float((free * np.exp(window.log_density(t))).sum())
+        rate = 2.0 * float((free * np.exp(window.log_density_at_target)).sum())
         outer_r = min(widest, 2.0 * k / rate) if rate > 0 else widest
         outer = rng.binomial(free, window.band(0.0, outer_r))
         inner_r, inner = 0.0, np.zeros_like(outer)
@@ -315,9 +315,8 @@ class ThompsonSampler(PassRateSampler):
             return theta[keep], rows[keep]
         # the kernel's peak over the window: at the target, plus the half-width times its largest slope there
         # (|a - 1| / x + |b - 1| / (1 - x) at the window's worst ends: the mean value theorem)
-        shape_a, shape_b = alpha - 1.0, beta - 1.0
-        at_target = shape_a * math.log(self.target) + shape_b * math.log1p(-self.target)
-        slope = np.abs(shape_a) / low + np.abs(shape_b) / (1.0 - high)
+        at_target = (alpha - 1.0) * math.log(self.target) + (beta - 1.0) * math.log1p(-self.target)
+        slope = log_density_slope_bound(alpha, beta, low, high)
         log_bound = at_target + radius * slope - log_beta_lower(alpha, beta)
         # flagged with probability width * exp(log_bound): an exponential variate above -log of it (no exp per row)
         log_flag = log_bound + math.log(width)
