@@ -71,7 +71,7 @@ os.environ.setdefault("TOKENIZERS_PARALLELISM", "false")
 import numpy as np  # noqa: E402
 import route_task  # noqa: E402
 import torch  # noqa: E402
-from efficacy_arms import BASE_ARMS, resolved_arm, resolved_belief  # noqa: E402
+from efficacy_arms import BASE_ARMS, chosen_arms, resolved_arm, resolved_belief  # noqa: E402
 from efficacy_report import goal_report, level_table, pilot_report, plot, repick_table, summarise  # noqa: E402
 from efficacy_runs import (  # noqa: E402
     RunProgress,
@@ -312,7 +312,13 @@ def main():
     parser.add_argument("--lr", type=float, default=None, help="learning rate (route 1e-4, real model 1e-5)")
     parser.add_argument("--target", type=float, default=None, help="held-out score to reach (a setting default)")
     parser.add_argument("--effect", type=float, default=0.05, help="--pilot: the area effect to size seeds for")
-    parser.add_argument("--arms", nargs="+", default=None, choices=list(BASE_ARMS), help="default: the setting's")
+    parser.add_argument(
+        "--arms",
+        nargs="+",
+        default=None,
+        choices=list(BASE_ARMS),
+        help="the arms to train (default: the setting's); the report covers the setting's arms and these",
+    )
     parser.add_argument("--sigma", type=float, default=0.3, help="sigma of the gaussian and adaptive arms")
     parser.add_argument("--online-weight", type=float, default=0.0, help="adaptive arm: blend of the reward EMA")
     parser.add_argument("--device", default="cpu", help="cpu, or cuda on a GPU machine (the same job)")
@@ -381,10 +387,7 @@ def main():
         if not hasattr(setting, "pilot_arms"):
             raise SystemExit(f"--pilot sizes a real-model campaign; the {args.setting} setting has none.")
         setting.arms = setting.pilot_arms
-    if args.arms:
-        setting.arms = tuple(a for a in setting.arms if a in args.arms) + tuple(
-            a for a in args.arms if a not in setting.arms
-        )
+    trained_arms, setting.arms = chosen_arms(setting.arms, args.arms)
     for arm in ("gaussian", "adaptive"):
         BASE_ARMS[arm]["curriculum_sigma"] = args.sigma
     BASE_ARMS["adaptive"]["curriculum_online_weight"] = args.online_weight
@@ -430,7 +433,7 @@ def main():
     for arm, seed in () if args.report else done:
         shutil.rmtree(runs_folder / f"{arm}-{seed}", ignore_errors=True)
     started = time.perf_counter()
-    order = [] if args.report else run_order(setting.arms, getattr(setting, "deferred_arms", ()), args.seeds, done)
+    order = [] if args.report else run_order(trained_arms, getattr(setting, "deferred_arms", ()), args.seeds, done)
     with tempfile.TemporaryDirectory() as workdir:
         trial_seed, trial = None, None  # the seed being trained (a copy moves through the seeds in order, twice
         # when the setting defers arms)

@@ -55,6 +55,16 @@ CURRICULUM_DEFAULTS = json.loads(
 )
 
 
+def chosen_arms(setting_arms: tuple[str, ...], named: list[str] | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The arms to train and the arms to report when ``--arms`` names ``named`` (None: the setting's own): the
+    named ones are trained, in the setting's order then their own; the report keeps every arm of the setting
+    beside them, so that a run of a few arms does not write the campaign's report over with theirs alone."""
+    if not named:
+        return setting_arms, setting_arms
+    extra = tuple(a for a in dict.fromkeys(named) if a not in setting_arms)
+    return tuple(a for a in setting_arms if a in named) + extra, setting_arms + extra
+
+
 def resolved_arm(overrides: dict) -> dict:
     """The curriculum and every field it reads (``CURRICULUM_SETTINGS``) of a run with ``overrides``, defaults
     filled in, as JSON stores it: what an arm means, compared when a runs file is resumed."""

@@ -490,6 +490,13 @@ def test_the_readme_counts_the_runs_each_campaign_has_committed(stem, said):
         assert counts and set(counts) == {len(lines) - 1}, (pattern, counts, len(lines) - 1)
 
 
+def test_arms_named_are_trained_and_the_report_keeps_the_settings_others():
+    trained, reported = efficacy_arms.chosen_arms(("none", "uniform", "thompson"), ["thompson", "levelup", "none"])
+    assert trained == ("none", "thompson", "levelup")  # the setting's order, then the arms it lacks
+    assert reported == ("none", "uniform", "thompson", "levelup")  # uniform's finished runs stay in the report
+    assert efficacy_arms.chosen_arms(("none", "uniform"), None) == (("none", "uniform"), ("none", "uniform"))
+
+
 def test_a_campaign_trains_its_deferred_arms_only_after_every_seed_of_the_others():
     order = efficacy_runs.run_order(("none", "old", "new"), ("old",), 2, {("new", 0)})
     assert order == [(0, "none"), (1, "none"), (1, "new"), (0, "old"), (1, "old")]
