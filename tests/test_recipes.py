@@ -34,27 +34,7 @@ def run(command, timeout=600, cwd=ROOT):
     return result.stdout
 
 
-def test_text_curriculum_recipe_runs_two_steps(tmp_path):
-    out = run(
-        [
-            sys.executable,
-            str(RECIPES / "grpo_text_curriculum.py"),
-            "--max_steps",
-            "2",
-            "--logging_steps",
-            "1",
-            "--output_dir",
-            str(tmp_path),
-            "--num_rows",
-            "64",
-        ]
-    )
-    assert "Trained 2 steps with curriculum='gaussian'" in out
-    assert "curriculum/mu: 0.00 -> 1.00" in out
-    assert (tmp_path / "model.safetensors").exists()
-
-
-def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
+def test_text_curriculum_recipe_trains_and_resumes_from_a_checkpoint(tmp_path):
     base = [
         sys.executable,
         str(RECIPES / "grpo_text_curriculum.py"),
@@ -69,7 +49,9 @@ def test_text_curriculum_recipe_resumes_from_a_checkpoint(tmp_path):
         "--save_steps",
         "2",
     ]
-    run(base + ["--max_steps", "3"])
+    out = run(base + ["--max_steps", "3"])
+    assert "Trained 3 steps with curriculum='gaussian'" in out and "curriculum/mu: 0.00 -> 1.00" in out
+    assert (tmp_path / "model.safetensors").exists()
     (tmp_path / "checkpoint-3").rename(tmp_path / "first-run-checkpoint-3")  # as if killed after step 2's save
     out = run(base + ["--max_steps", "3", "--resume_from_checkpoint", str(tmp_path / "checkpoint-2")])
     assert "Trained 3 steps" in out
