@@ -1,4 +1,5 @@
-"""One rank of the 2-process model-aware curriculum test (argv: out dir, curriculum)."""
+"""One rank of the 2-process model-aware curriculum test (argv: out dir, then the curricula, each trained in turn in
+the same process group: one launch for all of them)."""
 
 import sys
 from pathlib import Path
@@ -27,4 +28,7 @@ def train(out: Path, curriculum: str) -> tuple[int, dict]:
 
 
 out = Path(sys.argv[1])
-end_rank(out, *train(out, sys.argv[2]))
+trained = {curriculum: train(out / curriculum, curriculum) for curriculum in sys.argv[2:]}
+ranks = {rank for rank, _ in trained.values()}
+assert len(ranks) == 1, ranks
+end_rank(out, ranks.pop(), {curriculum: record for curriculum, (_, record) in trained.items()})

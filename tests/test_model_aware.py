@@ -304,12 +304,14 @@ def test_the_belief_learns_which_prompts_are_solved_in_a_real_run(tmp_path):
     assert np.all(losses[rows % 2 == 0] == 0) and np.all(wins[rows % 2 == 1] == 0)
 
 
-@pytest.mark.parametrize("curriculum", ["learnability", "thompson"])
-def test_two_processes_keep_identical_beliefs_and_draws(tmp_path, curriculum):
-    port = 29535 if curriculum == "learnability" else 29536
-    ranks = two_processes.launch("distributed_pass_rate_worker.py", tmp_path, curriculum, port=port)
-    assert ranks[0]["world_size"] == 2 and ranks[0]["evidence"][0]
-    assert ranks[0]["evidence"] == ranks[1]["evidence"] and ranks[0]["draws"] == ranks[1]["draws"]
+def test_two_processes_keep_identical_beliefs_and_draws(tmp_path):
+    curricula = ("learnability", "thompson")
+    ranks = two_processes.launch("distributed_pass_rate_worker.py", tmp_path, *curricula, port=29535)
+    for curriculum in curricula:
+        first, second = ranks[0][curriculum], ranks[1][curriculum]
+        assert first["world_size"] == 2 and first["evidence"][0], curriculum
+        assert first["evidence"] == second["evidence"] and first["draws"] == second["draws"], curriculum
+    assert ranks[0]["learnability"]["draws"] != ranks[0]["thompson"]["draws"]  # two curricula, not one twice
 
 
 @pytest.mark.parametrize(
