@@ -176,7 +176,8 @@ def summarise(results: list[dict], setting, target: float | None) -> tuple[str, 
     header = (
         f"| arm | seeds | final {setting.metric} | hardest level | curve mean (area) | area - {area_ref} (paired, "
         f"95% CI) | final - {area_ref} (paired, 95% CI) | {target_name} | total completions x {completions_ref}'s "
-        "(same seeds; >= where the arm's run, <= where its run, ? where both never reached the target) | "
+        f"(same seeds; >= where a run of the arm, <= where one of {completions_ref}'s, ? where both never reached "
+        "the target) | "
         "all-correct / all-wrong groups, 1st half -> 2nd half | zero-spread cut vs "
         f"{zero_ref} (paired, 95% CI) | distinct prompts | re-picks of a solved prompt | tokens generated | "
         "scoring completions |\n|" + "---|" * 15

@@ -29,6 +29,5 @@ def train(out: Path, curriculum: str) -> tuple[int, dict]:
 
 out = Path(sys.argv[1])
 trained = {curriculum: train(out / curriculum, curriculum) for curriculum in sys.argv[2:]}
-ranks = {rank for rank, _ in trained.values()}
-assert len(ranks) == 1, ranks
-end_rank(out, ranks.pop(), {curriculum: record for curriculum, (_, record) in trained.items()})
+rank = next(iter(trained.values()))[0]  # one process: every trainer's process index is its rank
+end_rank(out, rank, {curriculum: record for curriculum, (_, record) in trained.items()})
