@@ -2,7 +2,9 @@
 the converted SmolLM2-135M-Instruct folder is a plain model every project command takes as it takes any other
 (kept small: a few completions of a few tokens each)."""
 
+import contextlib
 import importlib.util
+import io
 import json
 import sys
 from pathlib import Path
@@ -36,8 +38,22 @@ def test_a_missing_package_is_named_with_the_line_that_installs_it(tmp_path, mon
 
 
 @pytest.fixture(scope="module")
-def smollm(tmp_path_factory):
-    return pretrained.real_model_path(cache_dir=tmp_path_factory.mktemp("real"))
+def rebuilt(tmp_path_factory):
+    """``(folder, stderr)``: the module's one conversion (~20 s), made by rebuilding a damaged folder in place, as
+    a crash in another tool's conversion leaves it (torn weights, no record); every other test takes the folder."""
+    cache = tmp_path_factory.mktemp("real")
+    half = cache / pretrained.REAL_MODELS["smollm2-135m-instruct"].folder
+    half.mkdir()
+    (half / "model.safetensors").write_bytes(b"\0" * 1000)
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr):
+        folder = pretrained.real_model_path(cache_dir=cache)
+    return folder, stderr.getvalue()
+
+
+@pytest.fixture(scope="module")
+def smollm(rebuilt):
+    return rebuilt[0]
 
 
 @needs_package
@@ -85,16 +101,11 @@ def test_every_file_a_folder_records_is_verified(tmp_path, damage, problem):
 
 
 @needs_package
-def test_a_damaged_folder_is_rebuilt_in_place_saying_why(smollm, tmp_path, capsys):
-    import shutil
-
-    copy = tmp_path / smollm.name
-    shutil.copytree(smollm, copy)
-    weights = copy / "model.safetensors"
-    weights.write_bytes(weights.read_bytes()[:1000])  # torn weights: `score` would die on them
-    assert pretrained.real_model_path(cache_dir=tmp_path) == copy
-    assert "model.safetensors holds 1000 bytes" in capsys.readouterr().err
-    assert pretrained.folder_problem(copy) is None and not list(tmp_path.glob("*.replaced-*"))
+def test_a_damaged_folder_is_rebuilt_in_place_saying_why(rebuilt):
+    folder, stderr = rebuilt
+    assert f"{folder} is damaged (no source.json: a half-written folder" in stderr
+    assert pretrained.folder_problem(folder) is None and not list(folder.parent.glob("*.replaced-*"))
+    assert json.loads((folder / pretrained.SOURCE_FILE).read_text())["files"]["model.safetensors"] > 10**8
 
 
 def test_a_damaged_folder_without_the_package_to_rebuild_it_is_refused_saying_why(tmp_path, monkeypatch):
