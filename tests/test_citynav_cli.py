@@ -126,9 +126,9 @@ def test_a_second_evaluation_into_the_same_folder_is_refused_unless_overwrite(ci
     assert '"policy": "landmark"' in (tmp_path / "eval" / "summary_val_seen.json").read_text()
 
 
-@pytest.mark.parametrize("size", ["500", "1000"])
-def test_synth_larger_maps_have_enough_landmark_names(tmp_path, size):
-    main(["synth", "--out", str(tmp_path / "city"), "--maps", "1", "--episodes", "2", "--size_m", size])
+def test_synth_larger_maps_have_enough_landmark_names(tmp_path):
+    # the largest map allowed: the most landmarks to name, and its 10 px/m raster is the one that must still fit
+    main(["synth", "--out", str(tmp_path / "city"), "--maps", "1", "--episodes", "2", "--size_m", "1000"])
     objects = json.loads((tmp_path / "city" / "cityrefer" / "objects.json").read_text())
     names = [o["name"] for objs in objects.values() for o in objs.values() if o["name"]]
     assert len(names) == len(set(names))  # one landmark per place name: unique on the map
