@@ -9,7 +9,8 @@ Reported per arm over seeds: final held-out score, the hardest level's, the curv
 generated to reach ``--target`` (the column's scoring included for the arms that read it), zero-spread groups
 (all correct / all wrong, first and second half), distinct prompts trained, tokens generated; and the per-seed
 differences against the setting's baselines, each criterion against the baseline better at it, with 95%
-t-intervals (df = seeds - 1); the report, the goal check and the plot are ``efficacy_report.py``.
+t-intervals (df = seeds - 1); where the draws went by the pool's level, per half (settings whose pools have
+levels); the report, the goal check and the plot are ``efficacy_report.py``.
 
 Settings (``--setting``):
 
@@ -72,7 +73,15 @@ import numpy as np  # noqa: E402
 import route_task  # noqa: E402
 import torch  # noqa: E402
 from efficacy_arms import BASE_ARMS, chosen_arms, resolved_arm, resolved_belief  # noqa: E402
-from efficacy_report import goal_report, level_table, pilot_report, plot, repick_table, summarise  # noqa: E402
+from efficacy_report import (  # noqa: E402
+    draws_by_level_table,
+    goal_report,
+    level_table,
+    pilot_report,
+    plot,
+    repick_table,
+    summarise,
+)
 from efficacy_runs import (  # noqa: E402
     RunProgress,
     check_same_start,
@@ -463,7 +472,7 @@ def main():
 
 
 def write_report(results: list[dict], setting, args, target, stem_out: Path, started: float) -> None:
-    """The table, pilot sizing, goal check and level table of ``results`` into ``stem_out``.md, .json and .png."""
+    """The table, pilot sizing, goal check and level tables of ``results`` into ``stem_out``.md, .json and .png."""
     results = [r for r in results if r["seed"] < args.seeds and r["arm"] in setting.arms]
     table, summary = summarise(results, setting, target)
     minutes = sum(r["seconds"] for r in results) / 60
@@ -477,6 +486,8 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
     pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
     levels = level_table(results, setting.arms)
     repicks = repick_table(results, setting.arms)
+    pool_levels = getattr(setting, "pool_levels", None)  # settings whose pools have levels
+    draws = draws_by_level_table(results, setting.arms, pool_levels) if pool_levels else ""
     goal = getattr(setting, "goal", None)
     verdict = goal_report(summary, setting.model_aware_arms, goal) if goal and target is not None else ""
     text = "\n".join(
@@ -484,6 +495,7 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
         + ([pilot, ""] if pilot else [])
         + ([f"## The goal: {goal['text']}", "", verdict, ""] if verdict else [])
         + (["## Held-out score by level (mean over seeds)", "", levels, ""] if levels else [])
+        + (["## Where the draws went, by the pool's level (mean over seeds)", "", draws, ""] if draws else [])
         + (
             ["## Re-picks of a solved prompt, by cause (share of draws, mean over seeds)", "", repicks, ""]
             if repicks

@@ -1,5 +1,5 @@
 """The efficacy benchmark's report: finished runs (the runs file, ``efficacy_runs.py``) into the table, the pilot's
-sizing, the per-level table, the goal check and the plot.
+sizing, the per-level tables (held-out score; where the draws went), the goal check and the plot.
 
 Every comparison is per criterion against the baseline that is better at it (the one an arm must beat there):
 area and final score against the baseline with the larger mean area, completions to the target against the one
@@ -314,6 +314,68 @@ def repick_table(results: list[dict], arms: tuple[str, ...]) -> str:
         again = [c["again"] for c in causes if c["again"] is not None]
         cells = [f"{sum(shares):.2f}", *(f"{v:.2f}" for v in shares), f"{np.mean(again):.2f}" if again else "-"]
         lines.append(f"| {arm} | {len(runs)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
+def draws_by_level(groups: list[list[dict]], levels: np.ndarray, count: int | None = None) -> list[dict]:
+    """Where a run's draws went, per half of its steps (one reward call a step): per pool level (``count`` of
+    them, default the pool's), the share of the half's groups drawn from it (``drawn``), and of those groups the
+    share whose rewards had spread (``spread``) and their mean reward (``reward``; None where none was drawn)."""
+    halves = (groups[: len(groups) // 2], groups[len(groups) // 2 :])
+    count = int(levels.max()) + 1 if count is None else count
+    out = []
+    for half in halves:
+        drawn, spread, reward = np.zeros(count), np.zeros(count), np.zeros(count)
+        for call in half:
+            for group in call:
+                level, mean = levels[group["row"]], float(np.mean(group["rewards"]))
+                drawn[level] += 1
+                spread[level] += min(group["rewards"]) < max(group["rewards"])
+                reward[level] += mean
+        seen = drawn > 0
+        out.append(
+            {
+                "drawn": drawn / max(drawn.sum(), 1),
+                "spread": [spread[i] / drawn[i] if seen[i] else None for i in range(count)],
+                "reward": [reward[i] / drawn[i] if seen[i] else None for i in range(count)],
+            }
+        )
+    return out
+
+
+def draws_by_level_table(results: list[dict], arms: tuple[str, ...], pool_levels) -> str:
+    """``draws_by_level`` per arm and half, mean over its seeds (a level's spread and reward over the seeds that
+    drew it); ``pool_levels(seed)``: each pool row's level, in the recorded rows' order."""
+    levels = {seed: pool_levels(seed) for seed in sorted({r["seed"] for r in results if r.get("groups")})}
+    if not levels:
+        return ""
+    count = max(int(v.max()) for v in levels.values()) + 1
+    names = " / ".join(str(i) for i in range(count))
+    lines = [
+        f"| arm | seeds | half | groups drawn from level {names} | of those, with reward spread | their mean reward |",
+        "|---|---|---|---|---|---|",
+    ]
+
+    def cells(values) -> str:
+        return " / ".join("-" if v is None else f"{v:.2f}" for v in values)
+
+    def mean_over(runs, key, half):  # per level, over the runs that drew it
+        per_level = ([v for v in vs if v is not None] for vs in zip(*(run[half][key] for run in runs)))
+        return [np.mean(values) if values else None for values in per_level]
+
+    for arm in arms:
+        runs = [
+            draws_by_level(r["groups"], levels[r["seed"]], count)
+            for r in results
+            if r["arm"] == arm and r.get("groups")
+        ]
+        for half, name in enumerate(("1st", "2nd")):
+            if runs:
+                drawn = np.mean([run[half]["drawn"] for run in runs], axis=0)
+                lines.append(
+                    f"| {arm} | {len(runs)} | {name} | {cells(drawn)} | {cells(mean_over(runs, 'spread', half))} | "
+                    f"{cells(mean_over(runs, 'reward', half))} |"
+                )
     return "\n".join(lines) if len(lines) > 2 else ""
 
 

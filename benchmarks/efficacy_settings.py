@@ -148,12 +148,21 @@ class WarmSumsSetting:
             "model": source,
         }
 
+    def splits(self, seed: int):
+        """``(pool, held_out)`` of ``seed``: no held-out sum in the pool, not even with its operands swapped."""
+        task, args = self.task, self.args
+        held_out = task.sums_dataset(args.held_out_per_level, seed=5000 + seed)
+        return task.sums_dataset(args.pool_per_level, seed=1000 + seed, exclude=task.operand_pairs(held_out)), held_out
+
+    def pool_levels(self, seed: int) -> np.ndarray:
+        """The level of each of ``seed``'s pool rows, in the order the runs' recorded rows index (no model)."""
+        return np.asarray(self.splits(seed)[0]["level"])
+
     def prepare(self, seed: int, workdir: Path) -> dict:
         from transformers import AutoModelForCausalLM
 
         task, args = self.task, self.args
-        held_out = task.sums_dataset(args.held_out_per_level, seed=5000 + seed)
-        pool = task.sums_dataset(args.pool_per_level, seed=1000 + seed, exclude=task.operand_pairs(held_out))
+        pool, held_out = self.splits(seed)
         # copies of the command side by side: one at a time builds a seed's warm start and column, the others find
         # them made (the bf16 and float32 jobs share both)
         build_lock = Path(args.out) / ".locks" / f"{self.name}-seed{seed}.lock"
@@ -246,13 +255,23 @@ class ReasoningGymSetting:
             "model": source,
         }
 
+    def splits(self, seed: int):
+        """``(pool, held_out)`` of ``seed`` (``reasoning_gym_tasks.build_splits``)."""
+        from trl_curriculum.reasoning_gym_tasks import build_splits
+
+        return build_splits(self.specs, self.args.pool_per_level, self.args.held_out_per_level, seed=seed)
+
+    def pool_levels(self, seed: int) -> np.ndarray:
+        """The level of each of ``seed``'s pool rows, in the order the runs' recorded rows index (no model)."""
+        return np.asarray(self.splits(seed)[0]["level"])
+
     def prepare(self, seed: int, workdir: Path) -> dict:
         from transformers import AutoModelForCausalLM
 
-        from trl_curriculum.reasoning_gym_tasks import build_splits, held_out_scores, reasoning_gym_reward
+        from trl_curriculum.reasoning_gym_tasks import held_out_scores, reasoning_gym_reward
 
-        args, tokenizer = self.args, self.tokenizer
-        pool, held_out = build_splits(self.specs, args.pool_per_level, args.held_out_per_level, seed=seed)
+        tokenizer = self.tokenizer
+        pool, held_out = self.splits(seed)
         levels = sorted(set(held_out["level"]))
 
         def score(model):

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).parent.parent
@@ -318,6 +319,49 @@ def test_the_level_table_lines_curves_up_by_step():
     assert "| uniform | 10 | 0.500 | 0.500 |" in table and "| uniform | 20 | 0.800 | 0.800 |" in table
 
 
+def test_the_draws_table_splits_each_half_s_groups_by_the_pool_s_level():
+    report = pytest.importorskip("efficacy_report")
+    solved, mixed, wrong = [1.0] * 4, [1.0, 0.0, 0.0, 1.0], [0.0] * 4
+    levels = np.array([0, 0, 1, 2])  # rows 0 and 1 are level 0
+    groups = [
+        [{"row": 0, "rewards": solved}, {"row": 2, "rewards": mixed}],
+        [{"row": 1, "rewards": mixed}, {"row": 2, "rewards": wrong}],
+        [{"row": 3, "rewards": mixed}, {"row": 3, "rewards": solved}],  # 2nd half: level 2 only
+        [{"row": 3, "rewards": wrong}, {"row": 0, "rewards": solved}],
+    ]
+    first, second = report.draws_by_level(groups, levels)
+    assert list(first["drawn"]) == [0.5, 0.5, 0.0] and list(second["drawn"]) == [0.25, 0.0, 0.75]
+    assert first["spread"] == [0.5, 0.5, None] and first["reward"] == [0.75, 0.25, None]
+    assert second["spread"] == [0.0, None, 1 / 3] and second["reward"] == [1.0, None, 0.5]
+    other = [[{"row": 2, "rewards": solved}]] * 4  # a second seed whose pool puts row 2 at level 0
+    runs = [{"arm": "thompson", "seed": 0, "groups": groups}, {"arm": "thompson", "seed": 1, "groups": other}]
+    table = report.draws_by_level_table(runs, ("thompson",), lambda seed: levels if seed == 0 else np.array([1, 1, 0]))
+    # a level's spread and reward average over the seeds that drew it; level 1 in the 2nd half: neither did
+    assert "| thompson | 2 | 1st | 0.75 / 0.25 / 0.00 | 0.25 / 0.50 / - | 0.88 / 0.25 / - |" in table
+    assert "| thompson | 2 | 2nd | 0.62 / 0.00 / 0.38 | 0.00 / - / 0.33 | 1.00 / - / 0.50 |" in table
+
+
+def test_the_sums_setting_s_pool_levels_are_the_pools_its_committed_runs_trained_on(tmp_path, monkeypatch):
+    """The report's draws-by-level table reads each seed's pool levels without a model: they must be the rows of
+    the pool that seed's campaign runs trained on, which the committed column keeps (``pool.jsonl``)."""
+    from factory import text_tokenizer
+
+    from trl_curriculum import pretrained
+    from trl_curriculum.offline import save_folder
+
+    tokenizer = text_tokenizer()
+    folder = save_folder(tmp_path / "tiny", tokenizer, files={"source.json": '{"source": "tiny"}'})
+    monkeypatch.setattr(pretrained, "real_model_path", lambda: folder)
+    args = argparse.Namespace(pool_per_level=40, held_out_per_level=30, cache=str(tmp_path), lr=None)
+    setting = efficacy_settings.SETTINGS["smollm2-warm"]("smollm2-warm", args)
+    committed = sorted((ROOT / "benchmarks" / "results" / "smollm2_warm_scores").glob("seed*/pool.jsonl"))
+    assert committed
+    for path in committed:
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        seed = int(path.parent.name.removeprefix("seed"))
+        assert list(setting.pool_levels(seed)) == [row["level"] for row in rows], path
+
+
 def _fake_scoring(folder: Path, difficulty: list[float], weights: str) -> None:
     """What ``trl-curriculum score`` leaves in ``folder``: the scored rows and a progress file headed by its job."""
     from datasets import Dataset
@@ -436,6 +480,7 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
     assert setting.job()["model"] == "tiny"
     trial = setting.prepare(0, tmp_path)
     assert len(trial["pool"]) == 8 and set(trial["pool"]["level"]) == {0, 1, 2, 3}  # 4 levels x 2 prompts
+    assert list(setting.pool_levels(0)) == trial["pool"]["level"]  # the report's draws table, without a model
     result = efficacy.run_arm("levelup", 0, setting, trial, args, tmp_path)
     assert [point["step"] for point in result["curve"]] == [0, 1, 2]
     assert all(f"level{level}_accuracy" in point for point in result["curve"] for level in range(4))
