@@ -80,6 +80,7 @@ from efficacy_report import (  # noqa: E402
     pilot_report,
     plot,
     repick_table,
+    spread_and_area,
     summarise,
 )
 from efficacy_runs import (  # noqa: E402
@@ -484,6 +485,8 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
         f"{minutes:.1f} min in all (this invocation {(time.perf_counter() - started) / 60:.1f} min)"
     )
     pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
+    area_reference = summary["references"].get("area")
+    spread = spread_and_area(results, area_reference) if area_reference else ""
     levels = level_table(results, setting.arms)
     repicks = repick_table(results, setting.arms)
     pool_levels = getattr(setting, "pool_levels", None)  # settings whose pools have levels
@@ -493,6 +496,7 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
     text = "\n".join(
         [f"# Curriculum efficacy{' (quick smoke run: no claim)' if args.quick else ''}", "", described, "", table, ""]
         + ([pilot, ""] if pilot else [])
+        + ([spread, ""] if spread else [])
         + ([f"## The goal: {goal['text']}", "", verdict, ""] if verdict else [])
         + (["## Held-out score by level (mean over seeds)", "", levels, ""] if levels else [])
         + (["## Where the draws went, by the pool's level (mean over seeds)", "", draws, ""] if draws else [])

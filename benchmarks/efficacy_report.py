@@ -242,6 +242,42 @@ def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float)
     )
 
 
+def spread_and_area(results: list[dict], reference: str, resamples: int = 2000) -> str:
+    """Whether fewer zero-spread groups went with more held-out area: every run of another arm against
+    ``reference`` on its seed, area gain regressed on the zero-spread cut (least squares), the slope's 95% interval
+    from resampling whole seeds (a seed's pairs share its reference run; with a handful of seeds that interval is
+    rough). An association across the campaign's runs, not an experiment: a run that learns faster also changes
+    which of its groups come out alike."""
+    ref = {r["seed"]: r for r in results if r["arm"] == reference}
+    pairs = [
+        (r["seed"], zero_spread(ref[r["seed"]]) - zero_spread(r), r["area"] - ref[r["seed"]]["area"])
+        for r in results
+        if r["arm"] != reference and r["seed"] in ref and "zero_spread_first" in r
+    ]
+    seeds = sorted({seed for seed, _, _ in pairs})
+    if len(seeds) < 2 or len(pairs) < 3:
+        return ""
+
+    def slope(chosen) -> float | None:
+        x, y = np.array([p[1] for p in chosen]), np.array([p[2] for p in chosen])
+        return float(np.polyfit(x, y, 1)[0]) if np.ptp(x) > 0 else None
+
+    by_seed = {seed: [p for p in pairs if p[0] == seed] for seed in seeds}
+    rng = np.random.default_rng(0)
+    draws = [slope([p for s in rng.choice(seeds, len(seeds)) for p in by_seed[s]]) for _ in range(resamples)]
+    low, high = np.percentile([d for d in draws if d is not None], [2.5, 97.5])
+    fitted = slope(pairs)
+    if fitted is None:
+        return ""
+    r = np.corrcoef([p[1] for p in pairs], [p[2] for p in pairs])[0, 1]
+    return (
+        f"Zero-spread groups and area: over {len(pairs)} runs on {len(seeds)} seeds, each against {reference} on "
+        f"its seed, area gain = {fitted:+.3f} [{low:+.3f}, {high:+.3f}] x the zero-spread cut (95%, seeds "
+        f"resampled; r = {r:.2f}): a cut of 10 points went with {0.1 * fitted:+.3f} area. An association across "
+        "runs, not an experiment."
+    )
+
+
 def level_table(results: list[dict], arms: tuple[str, ...]) -> str:
     """Held-out score by level at each evaluation step, mean over the seeds scored at that step (settings whose
     scores have levels)."""

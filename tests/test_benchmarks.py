@@ -319,6 +319,23 @@ def test_the_level_table_lines_curves_up_by_step():
     assert "| uniform | 10 | 0.500 | 0.500 |" in table and "| uniform | 20 | 0.800 | 0.800 |" in table
 
 
+def test_the_zero_spread_relation_regresses_each_run_s_area_gain_on_its_cut_against_its_seed_s_reference():
+    report = pytest.importorskip("efficacy_report")
+    results = []
+    for seed, ref_zero in enumerate((0.6, 0.7, 0.5)):
+        results.append(efficacy_run("uniform", seed, [0.4, 0.4], zero=(ref_zero, ref_zero)))
+        for arm, cut in (("thompson", 0.1), ("learnability", -0.05), ("none", 0.2)):
+            # area gain 0.3 x the cut on every seed, whatever the seed's own level
+            gain = 0.3 * cut
+            results.append(efficacy_run(arm, seed, [0.4 + gain, 0.4 + gain], zero=(ref_zero - cut,) * 2))
+    results.append(efficacy_run("gaussian", 9, [0.9, 0.9]))  # no uniform run on seed 9: left out
+    line = report.spread_and_area(results, "uniform")
+    assert "over 9 runs on 3 seeds, each against uniform" in line
+    assert "area gain = +0.300 [+0.300, +0.300] x the zero-spread cut" in line and "r = 1.00" in line
+    assert "a cut of 10 points went with +0.030 area" in line
+    assert report.spread_and_area([r for r in results if r["seed"] == 0], "uniform") == ""  # one seed: no interval
+
+
 def test_the_draws_table_splits_each_half_s_groups_by_the_pool_s_level():
     report = pytest.importorskip("efficacy_report")
     solved, mixed, wrong = [1.0] * 4, [1.0, 0.0, 0.0, 1.0], [0.0] * 4
