@@ -489,8 +489,10 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
     spread = spread_and_area(results, area_reference) if area_reference else ""
     levels = level_table(results, setting.arms)
     repicks = repick_table(results, setting.arms)
-    pool_levels = getattr(setting, "pool_levels", None)  # settings whose pools have levels
-    draws = draws_by_level_table(results, setting.arms, pool_levels) if pool_levels else ""
+    splits = getattr(setting, "splits", None)  # settings whose pools have levels and are built without a model
+    draws = ""
+    if splits:
+        draws = draws_by_level_table(results, setting.arms, lambda seed: np.asarray(splits(seed)[0]["level"]))
     goal = getattr(setting, "goal", None)
     verdict = goal_report(summary, setting.model_aware_arms, goal) if goal and target is not None else ""
     text = "\n".join(

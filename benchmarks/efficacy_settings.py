@@ -149,14 +149,11 @@ class WarmSumsSetting:
         }
 
     def splits(self, seed: int):
-        """``(pool, held_out)`` of ``seed``: no held-out sum in the pool, not even with its operands swapped."""
+        """``(pool, held_out)`` of ``seed``, without a model (the report reads the pool's levels from it): no held-out
+        sum in the pool, not even with its operands swapped."""
         task, args = self.task, self.args
         held_out = task.sums_dataset(args.held_out_per_level, seed=5000 + seed)
         return task.sums_dataset(args.pool_per_level, seed=1000 + seed, exclude=task.operand_pairs(held_out)), held_out
-
-    def pool_levels(self, seed: int) -> np.ndarray:
-        """The level of each of ``seed``'s pool rows, in the order the runs' recorded rows index (no model)."""
-        return np.asarray(self.splits(seed)[0]["level"])
 
     def prepare(self, seed: int, workdir: Path) -> dict:
         from transformers import AutoModelForCausalLM
@@ -256,14 +253,11 @@ class ReasoningGymSetting:
         }
 
     def splits(self, seed: int):
-        """``(pool, held_out)`` of ``seed`` (``reasoning_gym_tasks.build_splits``)."""
+        """``(pool, held_out)`` of ``seed`` (``reasoning_gym_tasks.build_splits``), without a model (the report reads
+        the pool's levels from it)."""
         from trl_curriculum.reasoning_gym_tasks import build_splits
 
         return build_splits(self.specs, self.args.pool_per_level, self.args.held_out_per_level, seed=seed)
-
-    def pool_levels(self, seed: int) -> np.ndarray:
-        """The level of each of ``seed``'s pool rows, in the order the runs' recorded rows index (no model)."""
-        return np.asarray(self.splits(seed)[0]["level"])
 
     def prepare(self, seed: int, workdir: Path) -> dict:
         from transformers import AutoModelForCausalLM

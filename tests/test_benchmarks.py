@@ -358,7 +358,7 @@ def test_the_draws_table_splits_each_half_s_groups_by_the_pool_s_level():
     assert "| thompson | 2 | 2nd | 0.62 / 0.00 / 0.38 | 0.00 / - / 0.33 | 1.00 / - / 0.50 |" in table
 
 
-def test_the_sums_setting_s_pool_levels_are_the_pools_its_committed_runs_trained_on(tmp_path, monkeypatch):
+def test_the_sums_setting_s_splits_are_the_pools_its_committed_runs_trained_on(tmp_path, monkeypatch):
     """The report's draws-by-level table reads each seed's pool levels without a model: they must be the rows of
     the pool that seed's campaign runs trained on, which the committed column keeps (``pool.jsonl``)."""
     from factory import text_tokenizer
@@ -376,7 +376,7 @@ def test_the_sums_setting_s_pool_levels_are_the_pools_its_committed_runs_trained
     for path in committed:
         rows = [json.loads(line) for line in path.read_text().splitlines()]
         seed = int(path.parent.name.removeprefix("seed"))
-        assert list(setting.pool_levels(seed)) == [row["level"] for row in rows], path
+        assert setting.splits(seed)[0]["level"] == [row["level"] for row in rows], path
 
 
 def _fake_scoring(folder: Path, difficulty: list[float], weights: str) -> None:
@@ -497,7 +497,7 @@ def test_the_reasoning_gym_setting_trains_and_scores_a_level_up_run(tmp_path, mo
     assert setting.job()["model"] == "tiny"
     trial = setting.prepare(0, tmp_path)
     assert len(trial["pool"]) == 8 and set(trial["pool"]["level"]) == {0, 1, 2, 3}  # 4 levels x 2 prompts
-    assert list(setting.pool_levels(0)) == trial["pool"]["level"]  # the report's draws table, without a model
+    assert setting.splits(0)[0]["level"] == trial["pool"]["level"]  # the report's draws table, without a model
     result = efficacy.run_arm("levelup", 0, setting, trial, args, tmp_path)
     assert [point["step"] for point in result["curve"]] == [0, 1, 2]
     assert all(f"level{level}_accuracy" in point for point in result["curve"] for level in range(4))
