@@ -248,11 +248,12 @@ def spread_and_area(results: list[dict], reference: str, resamples: int = 2000) 
     from resampling whole seeds (a seed's pairs share its reference run; with a handful of seeds that interval is
     rough). An association across the campaign's runs, not an experiment: a run that learns faster also changes
     which of its groups come out alike."""
-    ref = {r["seed"]: r for r in results if r["arm"] == reference}
+    recorded = [r for r in results if "zero_spread_first" in r]  # lines from before zero-spread was recorded: out
+    ref = {r["seed"]: r for r in recorded if r["arm"] == reference}
     pairs = [
         (r["seed"], zero_spread(ref[r["seed"]]) - zero_spread(r), r["area"] - ref[r["seed"]]["area"])
-        for r in results
-        if r["arm"] != reference and r["seed"] in ref and "zero_spread_first" in r
+        for r in recorded
+        if r["arm"] != reference and r["seed"] in ref
     ]
     seeds = sorted({seed for seed, _, _ in pairs})
     if len(seeds) < 2 or len(pairs) < 3:

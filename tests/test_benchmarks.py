@@ -329,6 +329,9 @@ def test_the_zero_spread_relation_regresses_each_run_s_area_gain_on_its_cut_agai
             gain = 0.3 * cut
             results.append(efficacy_run(arm, seed, [0.4 + gain, 0.4 + gain], zero=(ref_zero - cut,) * 2))
     results.append(efficacy_run("gaussian", 9, [0.9, 0.9]))  # no uniform run on seed 9: left out
+    unrecorded = efficacy_run("uniform", 8, [0.4, 0.4])
+    del unrecorded["zero_spread_first"]  # a line from before zero-spread groups were recorded, and its seed's arm
+    results += [unrecorded, efficacy_run("thompson", 8, [0.9, 0.9])]
     line = report.spread_and_area(results, "uniform")
     assert "over 9 runs on 3 seeds, each against uniform" in line
     assert "area gain = +0.300 [+0.300, +0.300] x the zero-spread cut" in line and "r = 1.00" in line
