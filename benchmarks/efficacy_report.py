@@ -73,8 +73,8 @@ def references(by_arm: dict[str, list[dict]], baselines: tuple[str, ...], target
 
 def completions_ratio(runs: list[dict], reference: list[dict], target: float) -> dict | None:
     """The arm's total completions to ``target`` over the reference's, on the seeds both ran: ``ratio``, the
-    ``seeds``, and ``bound`` (``">="`` when an arm's run never reached it, ``"<="`` when a reference run never did,
-    ``"?"`` when both, ``""`` when every run did)."""
+    ``seeds``, ``reference_total``, and ``bound`` (``">="`` when an arm's run never reached it, ``"<="`` when a
+    reference run never did, ``"?"`` when both, ``""`` when every run did)."""
     theirs = {r["seed"]: completions_bound(r, target) for r in reference}
     mine = {r["seed"]: completions_bound(r, target) for r in runs if r["seed"] in theirs}
     if not mine:
@@ -87,6 +87,7 @@ def completions_ratio(runs: list[dict], reference: list[dict], target: float) ->
     return {
         "ratio": arm_total / reference_total,
         "seeds": sorted(mine),
+        "reference_total": reference_total,
         "bound": bound[(arm_censored, reference_censored)],
     }
 
@@ -109,6 +110,7 @@ def summarise(results: list[dict], setting, target: float | None) -> tuple[str, 
             "area_minus_reference": [r["area"] - area_base[r["seed"]]["area"] for r in paired],
             "final_minus_reference": [r["final_reward"] - area_base[r["seed"]]["final_reward"] for r in paired],
             "scoring_completions": runs[0]["scoring_completions"],
+            "completions_per_step": runs[0]["completions_per_step"],
             "seconds": [r["seconds"] for r in runs],
         }
         for key in ("zero_spread", "all_correct", "all_wrong"):
@@ -217,10 +219,37 @@ def goal_report(summary: dict, arms: tuple[str, ...], goal: dict) -> str:
         seeds = len(s["paired_seeds"])
         met = all(ok for ok, _ in checks) and seeds >= goal["seeds"]
         figures = "; ".join(f"{text}: {'yes' if ok else 'no'}" for ok, text in checks)
+        cost = ""
+        if ratio and s["scoring_completions"]:
+            cost = scoring_share(s, ratio, goal["completions_ratio"], summary["references"]["completions"])
         lines.append(
-            f"- {arm} ({seeds} paired seeds, {goal['seeds']} wanted): {figures}. Goal {'met' if met else 'not met'}."
+            f"- {arm} ({seeds} paired seed{'s' if seeds != 1 else ''}, {goal['seeds']} wanted): {figures}. "
+            f"Goal {'met' if met else 'not met'}.{cost}"
         )
     return "\n".join(lines)
+
+
+def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
+    """What the arm's column costs against the goal's budget, ``most`` times the ``reference`` baseline's total
+    completions to the target on the same seeds: the share the column's scoring takes, and what it leaves a seed
+    for training (in completions and steps). Where a reference run never reached the target, its total is a lower
+    bound: the budget is at least this, so the share is at most and what is left at least."""
+    seeds = len(ratio["seeds"])
+    budget = most * ratio["reference_total"]
+    scoring = arm["scoring_completions"] * seeds
+    low = ratio["bound"] in ("<=", "?")  # a reference run censored: the reference's total is a lower bound
+    spent = (
+        f" Its column's {arm['scoring_completions']:,} scoring completions a seed take {'<= ' if low else ''}"
+        f"{scoring / budget:.0%} of that budget ({most}x {reference}'s {ratio['reference_total']:,.0f} over "
+        f"{seeds} seed{'s' if seeds > 1 else ''} = {budget:,.0f})"
+    )
+    if scoring >= budget and not low:
+        return spent + ", before its first step."
+    left = max(budget - scoring, 0) / seeds
+    return (
+        f"{spent}, leaving {'>= ' if low else ''}{left:,.0f} completions a seed, "
+        f"{left / arm['completions_per_step']:.0f} steps, to reach the target."
+    )
 
 
 def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float) -> str:

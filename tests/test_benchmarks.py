@@ -262,7 +262,25 @@ def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completi
     goal = {"completions_ratio": 0.7, "zero_spread_cut": 0.10, "seeds": 2}
     verdict = report.goal_report(summary, ("thompson",), goal)
     assert "completions >=1.54x (<= 0.7x): no" in verdict and "zero-spread cut +0.15: yes" in verdict
-    assert verdict.endswith("Goal not met.")
+    # the column's 2 x 100 against 0.7 x none's 960: 30% of the budget, (672 - 200) / 2 = 236 a seed, 7 steps of 32
+    assert verdict.endswith(
+        "Goal not met. Its column's 100 scoring completions a seed take 30% of that budget (0.7x none's 960 over "
+        "2 seeds = 672), leaving 236 completions a seed, 7 steps, to reach the target."
+    )
+    # a reference run that never reached the target makes its total a lower bound: the share at most, the rest at least
+    censored = report.scoring_share(
+        {"scoring_completions": 800, "completions_per_step": 32}, {"seeds": [0, 1], "reference_total": 4000,
+        "bound": "?"}, 0.7, "uniform",
+    )  # fmt: skip
+    assert (
+        "take <= 57% of that budget (0.7x uniform's 4,000 over 2 seeds = 2,800), leaving >= 600 completions a "
+        "seed, 19 steps" in censored
+    )
+    spent = report.scoring_share(
+        {"scoring_completions": 800, "completions_per_step": 32}, {"seeds": [0], "reference_total": 640,
+        "bound": ""}, 0.7, "uniform",
+    )  # fmt: skip
+    assert spent.endswith("take 179% of that budget (0.7x uniform's 640 over 1 seed = 448), before its first step.")
 
 
 def test_solved_re_picks_are_split_by_cause_by_hand():
@@ -305,6 +323,7 @@ def test_the_goal_is_met_only_when_every_criterion_is_over_enough_seeds():
     _, summary = report.summarise(results, TwoBaselines, 0.5)
     met = {"completions_ratio": 0.7, "zero_spread_cut": 0.10, "seeds": 3}
     assert report.goal_report(summary, ("thompson",), met).endswith("Goal met.")  # 320 vs 960 per seed: 0.33x
+    assert "column" not in report.goal_report(summary, ("thompson",), met)  # no scoring, nothing to say of it
     assert report.goal_report(summary, ("thompson",), {**met, "seeds": 5}).endswith("Goal not met.")
 
 
