@@ -484,7 +484,7 @@ def write_report(results: list[dict], setting, args, target, stem_out: Path, sta
         f"{len(setting.arms) * args.seeds} runs finished; training time "
         f"{minutes:.1f} min in all (this invocation {(time.perf_counter() - started) / 60:.1f} min)"
     )
-    pilot = pilot_report(results, setting.baselines, args.effect) if len(setting.baselines) == 2 else ""
+    pilot = pilot_report(results, setting.baselines, args.effect, target) if len(setting.baselines) == 2 else ""
     area_reference = summary["references"].get("area")
     spread = spread_and_area(results, area_reference) if area_reference else ""
     levels = level_table(results, setting.arms)

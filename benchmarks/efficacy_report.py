@@ -12,6 +12,7 @@ taken, and the cells say so (``>=``; a ratio whose reference never reached it is
 
 from __future__ import annotations
 
+import math
 import statistics
 from pathlib import Path
 
@@ -252,8 +253,18 @@ def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
     )
 
 
-def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float) -> str:
-    """The baselines' paired spread and the seed count it calls for (the campaign's sizing)."""
+def common_target(runs: list[dict], grid: float = 0.05) -> float | None:
+    """The highest multiple of ``grid`` that every run's held-out curve reaches, if above every run's step-0
+    score (None: some run never rose past the others' start, so no target tells the runs apart by speed). The
+    pilot fixes the campaign's target with it, before any other arm has run."""
+    reached = min(max(c["reward"] for c in r["curve"]) for r in runs)
+    target = round(math.floor(reached / grid + 1e-9) * grid, 10)
+    return target if target > max(r["curve"][0]["reward"] for r in runs) else None
+
+
+def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float, target: float | None) -> str:
+    """The baselines' paired spread and the seed count it calls for (the campaign's sizing), and the target every
+    run of theirs reaches (:func:`common_target`): the one to fix where the report has none (``target``)."""
     a, b = baselines
     first = {r["seed"]: r for r in results if r["arm"] == a}
     second = {r["seed"]: r for r in results if r["arm"] == b}
@@ -268,6 +279,23 @@ def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float)
         f"Pilot: area {a} - {b} over {len(seeds)} seeds: {interval_cell(diff)}, paired sd {sd:.4f}; "
         f"{len(seeds)} seeds detect {detectable_effect(sd, len(seeds)):.3f} at 80% power; a minimal detectable "
         f"area effect of {effect} needs {need} seeds. Final {a} {mean_sd(finals[a])}, {b} {mean_sd(finals[b])}."
+        f" {target_sentence([first[s] for s in seeds] + [second[s] for s in seeds], target)}"
+    )
+
+
+def target_sentence(runs: list[dict], target: float | None) -> str:
+    starts = [r["curve"][0]["reward"] for r in runs]
+    common = common_target(runs)
+    fixed = "" if target is None else f"; this report's --target is {target:.2f}"
+    if common is None:
+        return (
+            f"No common target: not every baseline run rose above the highest step-0 score ({max(starts):.3f}) by "
+            f"a step of 0.05, so completions to a target would not rank the arms{fixed}."
+        )
+    fix = f"{fixed}." if target is not None else ": the campaign's --target, fixed before any other arm runs."
+    return (
+        f"Every baseline run reaches {common:.2f}, the highest multiple of 0.05 they all reach (step 0: "
+        f"{min(starts):.3f}-{max(starts):.3f}){fix}"
     )
 
 

@@ -5,6 +5,7 @@ import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -281,6 +282,30 @@ def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completi
         "bound": ""}, 0.7, "uniform",
     )  # fmt: skip
     assert spent.endswith("take 179% of that budget (0.7x uniform's 640 over 1 seed = 448), before its first step.")
+
+
+def test_the_pilot_sizes_the_campaign_and_fixes_the_target_every_pilot_run_reaches():
+    report = pytest.importorskip("efficacy_report")
+    curves = {
+        "uniform": ([0.3, 0.45, 0.52], [0.35, 0.5, 0.56], [0.32, 0.55, 0.61]),
+        "none": ([0.3, 0.4, 0.57], [0.35, 0.53, 0.5], [0.32, 0.44, 0.49]),  # seed 2's best: 0.49
+    }
+    runs = [efficacy_run(arm, seed, c) for arm, cs in curves.items() for seed, c in enumerate(cs)]
+    text = report.pilot_report(runs, ("uniform", "none"), 0.05, None)  # the pilot: no target yet
+    diff = [u["area"] - n["area"] for u, n in zip(runs[:3], runs[3:])]
+    assert f"paired sd {statistics.stdev(diff):.4f}" in text
+    assert text.endswith(
+        "Every baseline run reaches 0.45, the highest multiple of 0.05 they all reach (step 0: 0.300-0.350): the "
+        "campaign's --target, fixed before any other arm runs."
+    )
+    campaign = report.pilot_report(runs, ("uniform", "none"), 0.05, 0.5)  # a later report names its own target
+    assert campaign.endswith("(step 0: 0.300-0.350); this report's --target is 0.50.")
+    assert report.common_target([efficacy_run("none", 0, [0.3, 90 / 150])]) == 0.6  # 0.6 / 0.05 is 11.999... in floats
+    flat = runs[:5] + [efficacy_run("none", 2, [0.32, 0.37, 0.36])]  # one run never rises a grid step past 0.35
+    assert report.common_target(flat) is None
+    assert "No common target: not every baseline run rose above the highest step-0 score (0.350)" in (
+        report.pilot_report(flat, ("uniform", "none"), 0.05, None)
+    )
 
 
 def test_solved_re_picks_are_split_by_cause_by_hand():
