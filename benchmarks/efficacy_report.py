@@ -253,12 +253,15 @@ def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
     )
 
 
-def common_target(runs: list[dict], grid: float = 0.05) -> float | None:
-    """The highest multiple of ``grid`` that every run's held-out curve reaches, if above every run's step-0
-    score (None: some run never rose past the others' start, so no target tells the runs apart by speed). The
-    pilot fixes the campaign's target with it, before any other arm has run."""
+TARGET_GRID = 0.05  # targets are rounded down to this, about the held-out curves' move from one scoring to the next
+
+
+def common_target(runs: list[dict]) -> float | None:
+    """The highest multiple of ``TARGET_GRID`` that every run's held-out curve reaches, if above every run's
+    step-0 score (None: some run never rose past the others' start, so no target tells the runs apart by speed).
+    The pilot fixes the campaign's target with it, before any other arm has run."""
     reached = min(max(c["reward"] for c in r["curve"]) for r in runs)
-    target = round(math.floor(reached / grid + 1e-9) * grid, 10)
+    target = round(math.floor(reached / TARGET_GRID + 1e-9) * TARGET_GRID, 10)
     return target if target > max(r["curve"][0]["reward"] for r in runs) else None
 
 
@@ -284,17 +287,18 @@ def pilot_report(results: list[dict], baselines: tuple[str, str], effect: float,
 
 
 def target_sentence(runs: list[dict], target: float | None) -> str:
+    """The baselines' common target (:func:`common_target`), and the report's own ``target`` where it has one."""
     starts = [r["curve"][0]["reward"] for r in runs]
     common = common_target(runs)
     fixed = "" if target is None else f"; this report's --target is {target:.2f}"
     if common is None:
         return (
             f"No common target: not every baseline run rose above the highest step-0 score ({max(starts):.3f}) by "
-            f"a step of 0.05, so completions to a target would not rank the arms{fixed}."
+            f"a step of {TARGET_GRID}, so completions to a target would not rank the arms{fixed}."
         )
     fix = f"{fixed}." if target is not None else ": the campaign's --target, fixed before any other arm runs."
     return (
-        f"Every baseline run reaches {common:.2f}, the highest multiple of 0.05 they all reach (step 0: "
+        f"Every baseline run reaches {common:.2f}, the highest multiple of {TARGET_GRID} they all reach (step 0: "
         f"{min(starts):.3f}-{max(starts):.3f}){fix}"
     )
 
