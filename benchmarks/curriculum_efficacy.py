@@ -23,7 +23,8 @@ Settings (``--setting``):
   (``trl-curriculum score --method pass-rate``); TRL's own sampler (``none``) and ``uniform`` as the baselines.
   Its four first model-aware arms keep the belief's per-visit decay at 1, the default when the campaign began,
   and run once every seed of the other arms has run; the ``-decay-0.5`` arms, with and without the column, run
-  today's default. ``--pilot`` runs the baselines only and reports the seed count their spread calls for.
+  today's default. ``--pilot`` runs the baselines only and reports the seed count their spread calls for and
+  the target they all reach.
 - ``reasoning-gym``: reasoning-gym's ``chain_sum`` over its own levels on SmolLM2-135M-Instruct (no warm start),
   per seed its own pool and held-out set; every curriculum reads the level column (no scoring cost), ``levelup``
   (reasoning-gym's coaching rule) among the arms; the held-out score is the verifier's mean, its success the
@@ -303,7 +304,7 @@ def main():
         help="smoke test: 1 seed, 12 steps, float32 unless --bf16, small sets (no claim; its files named _quick)",
     )
     parser.add_argument("--setting", default="balanced", choices=list(SETTINGS), help="pool, model and reward")
-    parser.add_argument("--pilot", action="store_true", help="the baselines only, and the seed count they call for")
+    parser.add_argument("--pilot", action="store_true", help="the baselines only: seed count, target")
     parser.add_argument(
         "--report",
         action="store_true",

@@ -1,5 +1,6 @@
 """The efficacy benchmark's report: finished runs (the runs file, ``efficacy_runs.py``) into the table, the pilot's
-sizing, the per-level tables (held-out score; where the draws went), the goal check and the plot.
+sizing and target, the per-level tables (held-out score; where the draws went), the goal check (with what a column
+costs against the goal's budget) and the plot.
 
 Every comparison is per criterion against the baseline that is better at it (the one an arm must beat there):
 area and final score against the baseline with the larger mean area, completions to the target against the one
