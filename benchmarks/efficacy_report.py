@@ -243,7 +243,7 @@ def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
     spent = (
         f" Its column's {arm['scoring_completions']:,} scoring completions a seed take {'<= ' if low else ''}"
         f"{scoring / budget:.0%} of that budget ({most}x {reference}'s {ratio['reference_total']:,.0f} over "
-        f"{seeds} seed{'s' if seeds > 1 else ''} = {budget:,.0f})"
+        f"{seeds} seed{'s' if seeds != 1 else ''} = {budget:,.0f})"
     )
     if scoring >= budget and not low:
         return spent + ", before its first step."
@@ -291,16 +291,16 @@ def target_sentence(runs: list[dict], target: float | None) -> str:
     """The baselines' common target (:func:`common_target`), and the report's own ``target`` where it has one."""
     starts = [r["curve"][0]["reward"] for r in runs]
     common = common_target(runs)
-    fixed = "" if target is None else f"; this report's --target is {target:.2f}"
+    own = None if target is None else f"; this report's --target is {target:.2f}."
     if common is None:
         return (
             f"No common target: not every baseline run rose above the highest step-0 score ({max(starts):.3f}) by "
-            f"a step of {TARGET_GRID}, so completions to a target would not rank the arms{fixed}."
+            f"a step of {TARGET_GRID}, so completions to a target would not rank the arms" + (own or ".")
         )
-    fix = f"{fixed}." if target is not None else ": the campaign's --target, fixed before any other arm runs."
     return (
         f"Every baseline run reaches {common:.2f}, the highest multiple of {TARGET_GRID} they all reach (step 0: "
-        f"{min(starts):.3f}-{max(starts):.3f}){fix}"
+        f"{min(starts):.3f}-{max(starts):.3f})"
+        + (own or ": the campaign's --target, fixed before any other arm runs.")
     )
 
 
