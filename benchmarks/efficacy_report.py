@@ -235,7 +235,9 @@ def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
     """What the arm's column costs against the goal's budget, ``most`` times the ``reference`` baseline's total
     completions to the target on the same seeds: the share the column's scoring takes, and what it leaves a seed
     for training (in completions and steps). Where a reference run never reached the target, its total is a lower
-    bound: the budget is at least this, so the share is at most and what is left at least."""
+    bound: the budget is at least this, so the share is at most and what is left at least. Then the arm's training
+    alone against the reference, the column left out, bounded as the ratio is: what the arm would need were the
+    column free."""
     seeds = len(ratio["seeds"])
     budget = most * ratio["reference_total"]
     scoring = arm["scoring_completions"] * seeds
@@ -245,12 +247,14 @@ def scoring_share(arm: dict, ratio: dict, most: float, reference: str) -> str:
         f"{scoring / budget:.0%} of that budget ({most}x {reference}'s {ratio['reference_total']:,.0f} over "
         f"{seeds} seed{'s' if seeds != 1 else ''} = {budget:,.0f})"
     )
+    training = ratio["ratio"] - scoring / ratio["reference_total"]
+    alone = f" Its training alone, the column left out, took {ratio['bound']}{training:.2f}x {reference}'s."
     if scoring >= budget and not low:
-        return spent + ", before its first step."
+        return spent + ", before its first step." + alone
     left = max(budget - scoring, 0) / seeds
     return (
         f"{spent}, leaving {'>= ' if low else ''}{left:,.0f} completions a seed, "
-        f"{left / arm['completions_per_step']:.0f} steps, to reach the target."
+        f"{left / arm['completions_per_step']:.0f} steps, to reach the target." + alone
     )
 
 

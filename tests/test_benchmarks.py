@@ -266,22 +266,27 @@ def test_each_criterion_is_judged_against_the_baseline_better_at_it_and_completi
     # the column's 2 x 100 against 0.7 x none's 960: 30% of the budget, (672 - 200) / 2 = 236 a seed, 7 steps of 32
     assert verdict.endswith(
         "Goal not met. Its column's 100 scoring completions a seed take 30% of that budget (0.7x none's 960 over "
-        "2 seeds = 672), leaving 236 completions a seed, 7 steps, to reach the target."
-    )
+        "2 seeds = 672), leaving 236 completions a seed, 7 steps, to reach the target. Its training alone, the column "
+        "left out, took >=1.33x none's."
+    )  # (1480 - 200) / 960, a lower bound as the ratio is: thompson's seed 1 never reached the target
     # a reference run that never reached the target makes its total a lower bound: the share at most, the rest at least
     censored = report.scoring_share(
         {"scoring_completions": 800, "completions_per_step": 32}, {"seeds": [0, 1], "reference_total": 4000,
-        "bound": "?"}, 0.7, "uniform",
+        "bound": "?", "ratio": 0.9}, 0.7, "uniform",
     )  # fmt: skip
     assert (
         "take <= 57% of that budget (0.7x uniform's 4,000 over 2 seeds = 2,800), leaving >= 600 completions a "
         "seed, 19 steps" in censored
     )
+    assert censored.endswith("took ?0.50x uniform's.")  # (3600 - 1600) / 4000
     spent = report.scoring_share(
         {"scoring_completions": 800, "completions_per_step": 32}, {"seeds": [0], "reference_total": 640,
-        "bound": ""}, 0.7, "uniform",
+        "bound": "", "ratio": 2.0}, 0.7, "uniform",
     )  # fmt: skip
-    assert spent.endswith("take 179% of that budget (0.7x uniform's 640 over 1 seed = 448), before its first step.")
+    assert spent.endswith(
+        "take 179% of that budget (0.7x uniform's 640 over 1 seed = 448), before its first step. Its training alone, "
+        "the column left out, took 0.75x uniform's."
+    )  # (1280 - 800) / 640
 
 
 def test_the_pilot_sizes_the_campaign_and_fixes_the_target_every_pilot_run_reaches():
