@@ -138,6 +138,11 @@ def test_resume_mid_run_trains_exactly_what_the_uninterrupted_run_trains(tmp_pat
     trainer.train(resume_from_checkpoint=str(checkpoint))
     tail = {step: rows for step, rows in full.rows_by_step().items() if step >= 7}
     assert resumed.rows_by_step() == tail and len(tail) == 5
+    # a tied checkpoint stores no lm_head tensor (transformers warns of it as missing): the resumed head must be the
+    # embeddings' own tensor, not a fresh one
+    model = trainer.model
+    assert model.config.tie_word_embeddings
+    assert model.get_output_embeddings().weight.data_ptr() == model.get_input_embeddings().weight.data_ptr()
 
 
 def test_resume_refuses_a_checkpoint_from_another_curriculum(tmp_path):
