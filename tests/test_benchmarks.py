@@ -591,7 +591,7 @@ def test_the_committed_real_model_campaigns_resume_under_todays_arms(stem):
     [
         ("curriculum_efficacy_smollm2_warm_fp32", (r"it has (\d+) of its 55 runs", r"float32 job has (\d+) of")),
         ("curriculum_efficacy_smollm2_warm", (r"decay-0.5 ones \((\d+) of its 55 runs", r"bf16 job (\d+) of 55")),
-        ("curriculum_efficacy_reasoning_gym_fp32", (r"on 3 seeds; (\d+) of its 6 runs in\)",)),
+        ("curriculum_efficacy_reasoning_gym_fp32", (r"7 arms on 8 seeds; (\d+) of its 56 runs in\)",)),
     ],
 )
 def test_the_readme_counts_the_runs_each_campaign_has_committed(stem, said):
