@@ -330,13 +330,20 @@ def test_the_difficulty_is_not_written_over_a_column_the_data_uses(tmp_path, cap
         ("filtered_disk", "is empty"),  # filtered down to no rows: a data file of none
         ("missing.jsonl", "does not exist"),
         ("./no/such/folder", "does not exist"),
-        ("torn.jsonl", "in row 1"),  # the parser's own error, with its row, not datasets' generic one
+        # where the JSON breaks, found by us: pyarrow's own errors may name no row ("document was truncated")
+        ("torn.jsonl", "line 2, column 17 (row 1): Unterminated string"),
+        ("gap_then_torn.jsonl", "line 3, column 16 (row 1): Expecting ',' delimiter"),
+        ("not_utf8.jsonl", "line 2, column 13 (row 1): not UTF-8"),
+        ("torn_array.json", "line 3, column 1: Expecting ',' delimiter"),  # one document: parsed whole
     ],
 )
 def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name, problem):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "empty.jsonl").write_text("")
     (tmp_path / "torn.jsonl").write_text('{"prompt": "a", "row_id": 0}\n{"prompt": "b", "row')
+    (tmp_path / "gap_then_torn.jsonl").write_text('{"prompt": "a", "row_id": 0}\n\n{"prompt": "b" "row_id": 1}\n')
+    (tmp_path / "not_utf8.jsonl").write_bytes(b'{"prompt": "a", "row_id": 0}\n{"prompt": "\xe9", "row_id": 1}\n')
+    (tmp_path / "torn_array.json").write_text('[{"prompt": "a", "row_id": 0},\n{"prompt": "b", "row_id": 1}\n')
     Dataset.from_dict({"prompt": [], "row_id": []}).save_to_disk(str(tmp_path / "empty_disk"))
     rows(2).filter(lambda row: False).save_to_disk(str(tmp_path / "filtered_disk"))
     with pytest.raises(SystemExit):

@@ -79,6 +79,43 @@ def _saved_without_rows(folder: Path) -> bool:
     return isinstance(state, dict) and state.get("_data_files") == []
 
 
+def _where_json_breaks(path: Path) -> str | None:
+    """Where a .json/.jsonl file stops being JSON, as ``line L, column C (row R): why``, found in one linear pass
+    with Python's own parser; ``None`` if it parses (the fault is then one that only pyarrow names).
+
+    pyarrow's errors may name no row ("JSON document was truncated"), so the row is found here. A file that is
+    one JSON document (an array, or an object spread over lines) is parsed whole; JSON Lines line by line.
+    """
+    import json
+
+    def whole_document() -> str | None:
+        try:
+            json.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as error:
+            return f"byte {error.start} is not UTF-8"
+        except json.JSONDecodeError as error:
+            return f"line {error.lineno}, column {error.colno}: {error.msg}"
+        return None
+
+    row = 0
+    with path.open("rb") as lines:
+        for line_number, raw in enumerate(lines, start=1):
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as error:
+                return f"line {line_number}, column {error.start + 1} (row {row}): not UTF-8"
+            if not text.strip():
+                continue
+            try:
+                json.loads(text)
+            except json.JSONDecodeError as error:
+                if row == 0:  # not JSON Lines from its first record: perhaps one document over several lines
+                    return whole_document()
+                return f"line {line_number}, column {error.colno} (row {row}): {error.msg}"
+            row += 1
+    return None
+
+
 def load_named_dataset(name: str, config: str | None = None, streaming: bool = False):
     """A ``save_to_disk`` directory, a .json/.jsonl/.csv/.parquet file, or a hub dataset, by name."""
     from datasets import load_dataset, load_from_disk
@@ -98,8 +135,11 @@ def load_named_dataset(name: str, config: str | None = None, streaming: bool = F
         try:
             return load_dataset(kind, data_files=name)
         except Exception as error:  # datasets' own errors name neither the file nor the line clearly
-            cause = error.__cause__ or error.__context__ or error  # the parser's own error, with its row
-            raise ValueError(f"{name} cannot be read as {kind} ({type(cause).__name__}: {cause}).") from None
+            cause = error.__cause__ or error.__context__ or error  # the parser's own error
+            where = _where_json_breaks(path) if kind == "json" else None
+            raise ValueError(
+                f"{name} cannot be read as {kind}: {where + ' ' if where else ''}({type(cause).__name__}: {str(cause).strip()})."
+            ) from None
     # a data file's suffix, an explicit path or a deeper path than a hub id's "owner/name": meant as local
     if not path.exists() and (path.suffix in formats or name.startswith((".", "/", "~")) or name.count("/") > 1):
         raise FileNotFoundError(f"{name} does not exist (no such local file or folder).")
