@@ -136,10 +136,10 @@ def load_named_dataset(name: str, config: str | None = None, streaming: bool = F
             return load_dataset(kind, data_files=name)
         except Exception as error:  # datasets' own errors name neither the file nor the line clearly
             cause = error.__cause__ or error.__context__ or error  # the parser's own error
-            where = _where_json_breaks(path) if kind == "json" else None
-            raise ValueError(
-                f"{name} cannot be read as {kind}: {where + ' ' if where else ''}({type(cause).__name__}: {str(cause).strip()})."
-            ) from None
+            breaks_at = _where_json_breaks(path) if kind == "json" else None
+            located = f"{breaks_at} " if breaks_at else ""
+            parser_says = f"({type(cause).__name__}: {str(cause).strip()})"
+            raise ValueError(f"{name} cannot be read as {kind}: {located}{parser_says}.") from None
     # a data file's suffix, an explicit path or a deeper path than a hub id's "owner/name": meant as local
     if not path.exists() and (path.suffix in formats or name.startswith((".", "/", "~")) or name.count("/") > 1):
         raise FileNotFoundError(f"{name} does not exist (no such local file or folder).")
