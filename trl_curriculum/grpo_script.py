@@ -107,11 +107,15 @@ def _where_json_breaks(path: Path) -> str | None:
             if not text.strip():
                 continue
             try:
-                json.loads(text)
+                record = json.loads(text)
             except json.JSONDecodeError as error:
                 if row == 0:  # not JSON Lines from its first record: perhaps one document over several lines
                     return whole_document()
                 return f"line {line_number}, column {error.colno} (row {row}): {error.msg}"
+            if not isinstance(record, dict):
+                if row == 0:  # perhaps one document: an array of the rows
+                    return whole_document()
+                return f"line {line_number} (row {row}): a JSON {type(record).__name__}, where a row is an object"
             row += 1
     return None
 
