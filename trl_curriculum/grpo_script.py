@@ -84,7 +84,8 @@ def _where_json_breaks(path: Path) -> str | None:
     with Python's own parser; ``None`` if it parses (the fault is then one that only pyarrow names).
 
     pyarrow's errors may name no row ("JSON document was truncated"), so the row is found here. A file that is
-    one JSON document (an array, or an object spread over lines) is parsed whole; JSON Lines line by line.
+    one JSON document (an array, or an object spread over lines) is parsed whole; JSON Lines line by line, with
+    R the row's index in the dataset (from 0; blank lines hold no row).
     """
     import json
 
