@@ -336,6 +336,7 @@ def test_the_difficulty_is_not_written_over_a_column_the_data_uses(tmp_path, cap
         ("not_utf8.jsonl", "line 2, column 13 (row 1): not UTF-8"),
         ("torn_array.json", "line 3, column 1: Expecting ',' delimiter"),  # one document: parsed whole
         ("list_row.jsonl", "line 2 (row 1): a JSON list, where a row is an object"),
+        ("deep_row.jsonl", "line 2 (row 1): arrays or objects nested too deeply"),  # not a RecursionError
     ],
 )
 def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name, problem):
@@ -345,6 +346,7 @@ def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name
     (tmp_path / "gap_then_torn.jsonl").write_text('{"prompt": "a", "row_id": 0}\n\n{"prompt": "b" "row_id": 1}\n')
     (tmp_path / "not_utf8.jsonl").write_bytes(b'{"prompt": "a", "row_id": 0}\n{"prompt": "\xe9", "row_id": 1}\n')
     (tmp_path / "list_row.jsonl").write_text('{"prompt": "a", "row_id": 0}\n[1, 2]\n')
+    (tmp_path / "deep_row.jsonl").write_text('{"prompt": "a", "row_id": 0}\n' + "[" * 100_000 + "]" * 100_000 + "\n")
     (tmp_path / "torn_array.json").write_text('[{"prompt": "a", "row_id": 0},\n{"prompt": "b", "row_id": 1}\n')
     Dataset.from_dict({"prompt": [], "row_id": []}).save_to_disk(str(tmp_path / "empty_disk"))
     rows(2).filter(lambda row: False).save_to_disk(str(tmp_path / "filtered_disk"))

@@ -96,6 +96,8 @@ def _where_json_breaks(path: Path) -> str | None:
             return f"byte {error.start} is not UTF-8"
         except json.JSONDecodeError as error:
             return f"line {error.lineno}, column {error.colno}: {error.msg}"
+        except RecursionError:  # a hostile nesting depth: named, never a traceback
+            return "its arrays or objects nest too deeply to parse"
         return None
 
     row = 0
@@ -113,6 +115,8 @@ def _where_json_breaks(path: Path) -> str | None:
                 if row == 0:  # not JSON Lines from its first record: perhaps one document over several lines
                     return whole_document()
                 return f"line {line_number}, column {error.colno} (row {row}): {error.msg}"
+            except RecursionError:
+                return f"line {line_number} (row {row}): arrays or objects nested too deeply to parse"
             if not isinstance(record, dict):
                 if row == 0:  # perhaps one document: an array of the rows
                     return whole_document()
