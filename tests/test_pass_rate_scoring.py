@@ -339,7 +339,7 @@ def test_the_difficulty_is_not_written_over_a_column_the_data_uses(tmp_path, cap
         ("deep_row.jsonl", "line 2 (row 1): arrays or objects nested too deeply"),  # not a RecursionError
     ],
 )
-def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name, problem):
+def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, caplog, monkeypatch, name, problem):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "empty.jsonl").write_text("")
     (tmp_path / "torn.jsonl").write_text('{"prompt": "a", "row_id": 0}\n{"prompt": "b", "row')
@@ -354,6 +354,8 @@ def test_a_dataset_that_cannot_load_is_named(tmp_path, capsys, monkeypatch, name
         _score_command(tmp_path, name, tmp_path / "out")
     error = capsys.readouterr().err
     assert name in error and problem in error and "Traceback" not in error
+    # datasets' builders log their own ERROR line ("Failed to load JSON from file ...") as they fail: held back
+    assert not [record for record in caplog.records if record.name.startswith("datasets.packaged_modules")]
 
 
 def test_bool_and_zero_dim_tensor_rewards_are_taken_as_trl_takes_them(sampler):

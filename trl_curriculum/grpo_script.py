@@ -14,7 +14,9 @@ directory or a .json/.jsonl/.csv/.parquet file.
 from __future__ import annotations
 
 import ast
+import contextlib
 import importlib
+import logging
 import os
 import re
 import sys
@@ -125,6 +127,21 @@ def _where_json_breaks(path: Path) -> str | None:
     return None
 
 
+@contextlib.contextmanager
+def _builder_errors_unlogged(kind: str):
+    """Hold back the ERROR line datasets' ``kind`` builder logs as it fails: the error raised instead says more."""
+    builder_log = logging.getLogger(f"datasets.packaged_modules.{kind}.{kind}")
+
+    def drop_errors(record: logging.LogRecord) -> bool:
+        return record.levelno < logging.ERROR
+
+    builder_log.addFilter(drop_errors)
+    try:
+        yield
+    finally:
+        builder_log.removeFilter(drop_errors)
+
+
 def load_named_dataset(name: str, config: str | None = None, streaming: bool = False):
     """A ``save_to_disk`` directory, a .json/.jsonl/.csv/.parquet file, or a hub dataset, by name."""
     from datasets import load_dataset, load_from_disk
@@ -142,7 +159,8 @@ def load_named_dataset(name: str, config: str | None = None, streaming: bool = F
         if path.stat().st_size == 0:
             raise ValueError(f"{name} is empty: there are no rows to load.")
         try:
-            return load_dataset(kind, data_files=name)
+            with _builder_errors_unlogged(kind):
+                return load_dataset(kind, data_files=name)
         except Exception as error:  # datasets' own errors name neither the file nor the line clearly
             cause = error.__cause__ or error.__context__ or error  # the parser's own error
             breaks_at = _where_json_breaks(path) if kind == "json" else None
