@@ -74,6 +74,30 @@ def test_levels_become_one_axis_and_the_splits_are_deterministic_and_apart():
 def test_a_number_is_its_last_one_signed_by_either_minus():
     assert read_answer("7 - 19 = \u221212, so \u221212", "number") == "-12"
     assert read_answer("1,234 then -5.5", "number") == "-5.5" and read_answer("none here", "number") is None
+    assert read_answer("so: -3", "number") == "-3" == read_answer("(-3)", "number")
+
+
+@pytest.mark.parametrize("text", ["step 5-3", "x-3", "1e-3", "(2)-3"])
+def test_a_minus_between_terms_is_no_sign(text):
+    """An oracle of -3 does not take credit from a completion ending in a subtraction's last term."""
+    assert read_answer(text, "number") == "3"
+    pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-0")], per_level=40, held_out_per_level=0)
+    negative = pool.filter(lambda row: row["answer"].startswith("-")).select(range(1))
+    columns = {k: negative[k] for k in negative.column_names if k != "prompt"}
+    term = negative["answer"][0].lstrip("-")
+    assert reasoning_gym_reward([text.replace("3", term)], **columns) == [0.0]
+    assert reasoning_gym_reward([f"= -{term}"], **columns) == [1.0]
+
+
+def test_a_tag_answer_is_the_last_closed_block_up_to_its_own_closing_tag():
+    assert read_answer("<answer>-3</answer> and a stray </answer>", "tag") == "-3"
+    assert read_answer("<answer>1</answer> <answer>2</answer>", "tag") == "2"
+    assert read_answer("<answer>1</answer> then <answer>unclosed", "tag") == "1"
+    assert read_answer("<answer>unclosed", "tag") is read_answer("<answer> </answer>", "tag") is None
+
+
+def test_a_line_answer_drops_each_line_s_trailing_spaces():
+    assert read_answer("Rotated:\n1 2  \n3 4\t\n\n", "line", lines=2) == "1 2\n3 4"
 
 
 def test_the_verifier_scores_what_the_completion_answers():

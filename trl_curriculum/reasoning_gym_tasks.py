@@ -22,11 +22,13 @@ are not ranked against each other (a task's hardest level is as hard as another'
 
 **Rewards** (``reasoning_gym_reward``): the answer is read from the completion, then scored by the task's own
 ``score_answer``. How it is read depends on the row's ``answer_kind``: ``tag`` (the prompt asked for
-``<answer>...</answer>``: the last such block), ``number`` (the oracle answer is a number: the last number in the
-completion, commas and a sign allowed) or ``line`` (the completion's last lines, as many as the oracle answer
-spans: one for most tasks, a grid's rows for a grid). Model output is data: reading it is linear-time and never raises
-(an unreadable answer scores 0). The dataset's columns are not: a missing, misaligned or malformed source column
-is refused naming the column and row. Each entry is regenerated once and reused by its group's completions.
+``<answer>...</answer>``: the last complete block, up to its first closing tag), ``number`` (the oracle answer
+is a number: the last number in the completion, commas allowed, and a sign where one can stand: ``5-3`` ends
+in ``3``, ``= -3`` in ``-3``) or ``line`` (the completion's last lines, as many as the oracle answer spans: one
+for most tasks, a grid's rows for a grid; each line's trailing spaces cut). Model output is data: reading it is
+linear-time and never raises (an unreadable answer scores 0). The dataset's columns are not: a missing,
+misaligned or malformed source column is refused naming the column and row. Each entry is regenerated once and
+reused by its group's completions.
 """
 
 from __future__ import annotations
@@ -44,7 +46,9 @@ from .completions import completion_text
 ANSWER_INSTRUCTION = "Give your final answer inside <answer></answer> tags."
 ANSWER_KINDS = ("tag", "number", "line")
 SOURCE_COLUMNS = ("task", "answer_kind", "source_config", "source_seed", "source_index", "source_size")
-_NUMBER = re.compile(r"[-+\u2212]?\d[\d,]*(?:\.\d+)?")  # U+2212, the typeset minus, read as "-"
+# a sign only where it can be one: not right after a word or a closing bracket ("5-3" ends in 3, not -3);
+# U+2212, the typeset minus, read as "-"
+_NUMBER = re.compile(r"(?:(?<![\w)\]])[-+\u2212])?\d[\d,]*(?:\.\d+)?")
 _LEVEL_SPEC = re.compile(r"^(\w+)=(\d+)-(\d+)$")
 
 
@@ -258,22 +262,23 @@ def build_splits(
 
 def read_answer(text: str, kind: str, lines: int = 1) -> str | None:
     """The answer a completion gives, read as ``kind`` says (``tag``, ``number``, or ``line``: its last ``lines``
-    lines once trailing blank lines are cut, the block stripped); None when it gives none. Linear-time, never
-    raises."""
+    lines once trailing blank lines are cut, each line's trailing spaces cut and the block stripped; see the
+    module); None when it gives none. Linear-time, never raises."""
     if not isinstance(text, str):
         return None
-    if kind == "tag":
+    if kind == "tag":  # the last opening tag that is closed, up to its first closing tag
         close = text.rfind("</answer>")
-        if close < 0:
+        start = text.rfind("<answer>", 0, close) if close >= 0 else -1
+        if start < 0:
             return None
-        start = text.rfind("<answer>", 0, close)
-        return None if start < 0 else text[start + len("<answer>") : close].strip()
+        start += len("<answer>")
+        return text[start : text.find("</answer>", start)].strip() or None
     if kind == "number":
         found = None
         for found in _NUMBER.finditer(text):
             pass
         return None if found is None else found.group(0).replace("\u2212", "-")
-    block = "\n".join(text.rstrip().splitlines()[-lines:]).strip()
+    block = "\n".join(line.rstrip() for line in text.rstrip().splitlines()[-lines:]).strip()
     return block or None
 
 
