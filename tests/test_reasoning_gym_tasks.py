@@ -275,6 +275,8 @@ def test_a_task_whose_settings_cannot_be_stored_is_refused_naming_it(spec, messa
         ({"source_seed": [None] * 4}, "column 'source_seed', row 0: expected an integer"),
         ({"source_config": ["{not json"] * 4}, "column 'source_config', row 0"),
         ({"task": None}, "columns .* \\['task'\\] missing"),
+        ({"task": ["chain_sum", "no_such_task", "chain_sum", "chain_sum"]}, "column 'task', row 1: expected a reas"),
+        ({"source_config": ['{"min_terms": 2, "bogus": 1}'] * 4}, "row 0's source columns: .*could not make"),
     ],
 )
 def test_a_malformed_source_column_is_refused_naming_column_and_row(bad, message):
@@ -282,6 +284,28 @@ def test_a_malformed_source_column_is_refused_naming_column_and_row(bad, message
     columns = {k: pool[k] for k in pool.column_names if k != "prompt"}
     with pytest.raises(ValueError, match=message):
         reasoning_gym_reward(["1"] * 4, **{**columns, **bad})
+
+
+def test_a_source_column_left_out_is_named_not_a_type_error():
+    pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-0")], per_level=2, held_out_per_level=0)
+    columns = {k: pool[k] for k in pool.column_names if k not in ("prompt", "source_size")}
+    with pytest.raises(ValueError, match="columns .* \\['source_size'\\] missing"):
+        reasoning_gym_reward(["1"] * 2, **columns)
+
+
+def test_source_columns_that_regenerate_another_prompt_s_problem_are_refused():
+    """A valid but misaligned row (the columns shuffled apart from the prompts) would grade against another
+    problem without a word: the prompt TRL passes is checked against the problem its columns regenerate."""
+    pool, _ = build_splits([TaskLevels.parse("chain_sum:num_digits=0-1")], per_level=2, held_out_per_level=0)
+    columns = {k: pool[k] for k in pool.column_names if k != "prompt"}
+    assert reasoning_gym_reward(pool["answer"], prompts=pool["prompt"], **columns) == [1.0] * 4
+    as_text = [p[0]["content"] for p in pool["prompt"]]  # a plain-text prompt is read as well
+    assert reasoning_gym_reward(pool["answer"], prompts=as_text, **columns) == [1.0] * 4
+    shuffled = pool["prompt"][1:] + pool["prompt"][:1]
+    with pytest.raises(ValueError, match="row 0: its source columns regenerate a problem its prompt does not ask"):
+        reasoning_gym_reward(pool["answer"], prompts=shuffled, **columns)
+    with pytest.raises(ValueError, match="3 prompts for 4 completions"):
+        reasoning_gym_reward(pool["answer"], prompts=pool["prompt"][:3], **columns)
 
 
 def test_a_group_s_completions_regenerate_their_entry_once():

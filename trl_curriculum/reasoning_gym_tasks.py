@@ -308,10 +308,12 @@ def _source_rows(completions, columns: dict) -> list[tuple]:
             raise ValueError(
                 f"reasoning_gym_reward: column {name!r} has {len(values)} values for {len(completions)} completions."
             )
+    from reasoning_gym.factory import DATASETS
+
     rows = []
     for row, (task, kind, config, seed, index, size) in enumerate(zip(*(columns[n] for n in SOURCE_COLUMNS))):
-        if not isinstance(task, str):
-            raise _bad_value("task", row, task, "expected a task name")
+        if not isinstance(task, str) or task not in DATASETS:
+            raise _bad_value("task", row, task, "expected a reasoning-gym task name")
         if kind not in ANSWER_KINDS:
             raise _bad_value("answer_kind", row, kind, f"expected one of {list(ANSWER_KINDS)}")
         for name, value in (("source_seed", seed), ("source_index", index), ("source_size", size)):
@@ -338,19 +340,54 @@ def _settings(config: str) -> dict | None:
         return None
 
 
+def _prompt_text(prompt) -> str:
+    """The text of a prompt as TRL passes it (a string, or messages whose content is a string or text blocks)."""
+    if isinstance(prompt, str):
+        return prompt
+    parts = []
+    for message in prompt if isinstance(prompt, list | tuple) else ():
+        content = message.get("content") if isinstance(message, dict) else None
+        if isinstance(content, str):
+            parts.append(content)
+        elif isinstance(content, list):
+            parts.extend(str(block.get("text", "")) for block in content if isinstance(block, dict))
+    return "\n".join(parts)
+
+
 def reasoning_gym_reward(
-    completions, task, answer_kind, source_config, source_seed, source_index, source_size, **kwargs
+    completions,
+    task=None,
+    answer_kind=None,
+    source_config=None,
+    source_seed=None,
+    source_index=None,
+    source_size=None,
+    prompts=None,
+    **kwargs,
 ) -> list[float]:
     """The task's own verifier on the answer each completion gives (``read_answer``), with the entry the
     question was generated as (regenerated from its source columns, once per entry): a TRL reward function
     (``--reward_funcs trl_curriculum.reasoning_gym_tasks.reasoning_gym_reward``). An unreadable answer, or a
     verifier that fails on it, scores 0; nothing the model writes raises. The source columns are data: one that
-    is missing, misaligned or malformed raises a ValueError naming it (``_source_rows``)."""
+    is missing, misaligned or malformed raises a ValueError naming it (``_source_rows``), and so does a row whose
+    columns regenerate a problem its prompt (``prompts``, which TRL passes) does not ask."""
     _require()
     columns = dict(zip(SOURCE_COLUMNS, (task, answer_kind, source_config, source_seed, source_index, source_size)))
+    sources = _source_rows(completions, columns)
+    if prompts is not None and len(prompts) != len(completions):
+        raise ValueError(f"reasoning_gym_reward: {len(prompts)} prompts for {len(completions)} completions.")
     rewards = []
-    for completion, (name, kind, config, seed, index, size) in zip(completions, _source_rows(completions, columns)):
-        entry = _entry(name, config, seed, size, index)
+    for row, (completion, (name, kind, config, seed, index, size)) in enumerate(zip(completions, sources)):
+        try:
+            entry = _entry(name, config, seed, size, index)
+        except ValueError as error:
+            raise ValueError(f"reasoning_gym_reward: row {row}'s source columns: {error}") from None
+        if prompts is not None and entry["question"] not in _prompt_text(prompts[row]):
+            raise ValueError(
+                f"reasoning_gym_reward: row {row}: its source columns regenerate a problem its prompt does not ask "
+                f"({entry['question'][:80]!r}): the prompts and the source columns are misaligned (shuffled, "
+                "edited or joined apart); grade each prompt with the columns build_splits wrote for it."
+            )
         lines = _answer_lines(entry["answer"]) if kind == "line" else 1
         given = read_answer(completion_text(completion), kind, lines)
         if given is None:
@@ -396,7 +433,7 @@ def scores_by_level(completions: list[str], dataset) -> dict[str, float]:
     import numpy as np
 
     columns = {k: dataset[k] for k in dataset.column_names if k != "prompt"}
-    scores = np.asarray(reasoning_gym_reward(completions, **columns))
+    scores = np.asarray(reasoning_gym_reward(completions, prompts=dataset["prompt"], **columns))
     keys = np.asarray([f"{t} level {lv}" for t, lv in zip(dataset["task"], dataset["level"])])
     out = {}
     for key in ["all", *dict.fromkeys(keys)]:
