@@ -37,11 +37,37 @@ ROOT = Path(__file__).parent.parent
         ("chain_sum:num_digits=3-1", "levels 3-1 run backwards; write 1-3"),
         ("chain_sum:num_digits=0-1,num_digits=2-3", "attribute 'num_digits' is given twice"),
         ("chain_sum:num_digits=0-40", "levels 0-40 outside 0-9"),
+        # reasoning-gym's upper bound makes gcd's top value level the one below it: one problem set, two labels
+        ("gcd:value=2-3", "task levels 0 and 1 make the same problems"),
     ],
 )
 def test_a_bad_task_spec_is_refused_naming_what_is_wrong(spec, message):
     with pytest.raises(ValueError, match=message):
         TaskLevels.parse(spec)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"tasks": []}, "needs at least one task"),
+        ({"tasks": ["chain_sum:num_digits=0-1"]}, "tasks must be TaskLevels"),
+        ({"tasks": [TaskLevels("chain_sum", (("num_digits", 3, 0),))]}, "levels 3-0 run backwards"),  # built by hand
+        ({"tasks": [TaskLevels("chain_sum", ())]}, "no attribute moves"),
+        ({"per_level": 2.5}, "per_level must be an integer >= 1, got 2.5"),
+        ({"per_level": True}, "per_level must be an integer >= 1, got True"),
+        ({"held_out_per_level": "2"}, "held_out_per_level must be an integer >= 0, got '2'"),
+        ({"seed": 1.5}, "seed must be an integer, got 1.5"),
+    ],
+)
+def test_build_splits_refuses_bad_arguments_naming_them(change, message):
+    arguments = {"tasks": [TaskLevels.parse("chain_sum:num_digits=0-1")], "per_level": 2, "held_out_per_level": 1}
+    with pytest.raises((TypeError, ValueError), match=message):
+        build_splits(**{**arguments, **change})
+
+
+def test_a_numpy_seed_is_the_same_seed():
+    tasks = [TaskLevels.parse("chain_sum:num_digits=0-0")]
+    assert _rows(build_splits(tasks, 2, 1, seed=np.int64(3))[0]) == _rows(build_splits(tasks, 2, 1, seed=3)[0])
 
 
 def _rows(dataset):

@@ -93,7 +93,8 @@ class TaskLevels:
         return parsed
 
     def check(self) -> None:
-        """Refuse an unknown task or attribute, or levels outside the attribute's, naming what it has."""
+        """Refuse an unknown task or attribute, levels outside the attribute's, or two task levels that make the
+        same problems, naming what it has."""
         from reasoning_gym.factory import CURRICULA, DATASETS
 
         if self.task not in DATASETS:
@@ -119,6 +120,18 @@ class TaskLevels:
                     f"Task {self.task!r}, attribute {name!r}: levels {first}-{last} outside 0-{top} "
                     f"(its values {attributes[name].levels})."
                 )
+        if not self.moves:
+            raise ValueError(f"Task {self.task!r}: no attribute moves; give one, e.g. {sorted(attributes)[0]}=0-1.")
+        below = None
+        for level in range(self.count):  # reasoning-gym's top level of an attribute may repeat the one below it
+            settings = self.config(level)
+            if settings == below:
+                raise ValueError(
+                    f"Task {self.task!r}: task levels {level - 1} and {level} make the same problems (the same "
+                    f"generator settings, {settings}), yet would get different difficulties; end the range a level "
+                    "lower."
+                )
+            below = settings
 
     def config(self, level: int) -> dict:
         """The task's generator settings at task level ``level``: each moving attribute at its own level, the
@@ -197,8 +210,21 @@ def build_splits(
 
     if answer_format not in ("plain", "tag"):
         raise ValueError(f"answer_format must be 'plain' or 'tag', got {answer_format!r}.")
-    if per_level < 1 or held_out_per_level < 0:
-        raise ValueError(f"per_level must be >= 1 and held_out_per_level >= 0, got {per_level}, {held_out_per_level}.")
+    for name, value, least in (
+        ("per_level", per_level, 1),
+        ("held_out_per_level", held_out_per_level, 0),
+        ("seed", seed, None),
+    ):
+        if isinstance(value, bool) or not isinstance(value, Integral) or (least is not None and value < least):
+            wanted = "an integer" if least is None else f"an integer >= {least}"
+            raise ValueError(f"build_splits: {name} must be {wanted}, got {value!r}.")
+    per_level, held_out_per_level, seed = int(per_level), int(held_out_per_level), int(seed)
+    if not tasks:
+        raise ValueError("build_splits needs at least one task, e.g. [TaskLevels.parse('chain_sum:num_digits=0-3')].")
+    for spec in tasks:
+        if not isinstance(spec, TaskLevels):
+            raise TypeError(f"build_splits: tasks must be TaskLevels (TaskLevels.parse(spec)), got {spec!r:.80}.")
+        spec.check()  # one built by hand is held to what parse() holds a spec to
     named = [spec.task for spec in tasks]
     twice = sorted({task for task in named if named.count(task) > 1})
     if twice:
@@ -221,7 +247,8 @@ def build_splits(
                         if size > 1 << 20:
                             raise ValueError(
                                 f"Task {spec.task!r} level {level} has fewer than {wanted} distinct problems apart "
-                                "from the held-out set: lower per_level or held_out_per_level."
+                                f"from the held-out set ({len(made)} found in {index} drawn): lower per_level or "
+                                "held_out_per_level."
                             )
                     entry = _entry(spec.task, config, source_seed, size, index)
                     question = entry["question"]
