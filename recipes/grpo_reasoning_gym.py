@@ -61,6 +61,14 @@ class ReasoningGymArguments:
         default="plain", metadata={"help": "plain (the task's words) or tag (asks for <answer>...</answer>)."}
     )
 
+    def __post_init__(self):
+        tasks = self.tasks
+        if isinstance(tasks, str) or not isinstance(tasks, list | tuple) or not tasks:
+            raise ValueError(
+                f"tasks must be a list of one or more task specs, got {tasks!r}; in a --config YAML write it as a "
+                "list (tasks: [chain_sum:num_digits=0-3], or one '- spec' line each)."
+            )
+
 
 def main(task_args, training_args, model_args):
     tasks = [TaskLevels.parse(spec) for spec in task_args.tasks]

@@ -261,6 +261,32 @@ def test_the_recipe_and_the_command_line_hand_off(tmp_path, capsys):
     assert set(load_dataset(str(tmp_path / "gym" / "data"))) == {"train"}  # the earlier job's test split is gone
 
 
+@pytest.mark.parametrize("tasks", ["tasks: chain_sum:num_digits=0-1", "tasks: []"])
+def test_the_recipe_refuses_tasks_that_are_not_a_list_of_specs_before_any_model(tmp_path, tasks):
+    """A YAML string would be read spec by character ('c', 'h', ...), an empty list would train on nothing."""
+    config = tmp_path / "config.yaml"
+    config.write_text(f"{tasks}\noutput_dir: {tmp_path / 'out'}\nuse_cpu: true\nbf16: false\n")
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "recipes" / "grpo_reasoning_gym.py"), "--config", str(config)],
+        cwd=ROOT,
+        env={**os.environ, "HF_HUB_OFFLINE": "1"},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode != 0 and "tasks must be a list of one or more task specs" in run.stderr
+    assert "building a tiny random model" not in run.stdout
+
+
+@pytest.mark.parametrize("out", ["afile", "afile/below"])
+def test_the_command_refuses_an_out_blocked_by_a_file_before_building(tmp_path, capsys, out):
+    (tmp_path / "afile").write_text("not a folder")
+    with pytest.raises(SystemExit):
+        cli_main(["reasoning-gym", "--tasks", "chain_sum:num_digits=0-0", "--out", str(tmp_path / out)])
+    error = capsys.readouterr().err
+    assert f"{tmp_path / 'afile'} is a file, not a folder" in error and "Traceback" not in error
+
+
 def test_a_task_named_twice_is_refused_not_merged():
     specs = [TaskLevels.parse("chain_sum:num_digits=0-1"), TaskLevels.parse("chain_sum:num_terms=0-1")]
     with pytest.raises(ValueError, match=r"Task\(s\) \['chain_sum'\] named more than once"):

@@ -96,12 +96,20 @@ def _load_kwargs(args) -> dict:
     return {"dtype": dtype}
 
 
+def _refuse_a_file_on_the_way(out: str, folder: Path) -> None:
+    """Refuse, before any work, an ``--out`` whose ``folder`` cannot be made: a file stands on its path."""
+    for part in (folder, *folder.parents):
+        if part.exists():
+            if not part.is_dir():
+                raise ValueError(f"--out {out}: {part} is a file, not a folder; the output needs a folder.")
+            return
+
+
 def _score(args) -> None:
     from .files import replace_atomically
 
     _method_options(args)
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ValueError(f"--out {args.out} is a file, not a folder: the scores need a folder of their own.")
+    _refuse_a_file_on_the_way(args.out, Path(args.out) / SCORED_DATA.split("/")[0])
     dataset = _load_dataset(args.dataset)
     _check_output_column(dataset, args)
     _check_scored_output(args)
@@ -267,8 +275,7 @@ def _reasoning_gym(args) -> None:
     if not args.out.strip():
         raise ValueError("--out is empty: name the folder the dataset goes to.")
     data = Path(args.out) / SCORED_DATA.split("/")[0]
-    if data.exists() and not data.is_dir():
-        raise ValueError(f"--out {args.out}: {data} is a file, not a folder.")
+    _refuse_a_file_on_the_way(args.out, data)
     written = [data / f"{split}.parquet" for split in ("train", "test") if (data / f"{split}.parquet").exists()]
     if written and not args.overwrite:
         _refuse_replacing(args.out, written)
