@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from numbers import Integral
 
-from .completions import completion_text
+from .completions import completion_text, prompt_text
 
 ANSWER_INSTRUCTION = "Give your final answer inside <answer></answer> tags."
 ANSWER_KINDS = ("tag", "number", "line")
@@ -367,20 +367,6 @@ def _settings(config: str) -> dict | None:
         return None
 
 
-def _prompt_text(prompt) -> str:
-    """The text of a prompt as TRL passes it (a string, or messages whose content is a string or text blocks)."""
-    if isinstance(prompt, str):
-        return prompt
-    parts = []
-    for message in prompt if isinstance(prompt, list | tuple) else ():
-        content = message.get("content") if isinstance(message, dict) else None
-        if isinstance(content, str):
-            parts.append(content)
-        elif isinstance(content, list):
-            parts.extend(str(block.get("text", "")) for block in content if isinstance(block, dict))
-    return "\n".join(parts)
-
-
 def reasoning_gym_reward(
     completions,
     task=None,
@@ -409,7 +395,7 @@ def reasoning_gym_reward(
             entry = _entry(name, config, seed, size, index)
         except ValueError as error:
             raise ValueError(f"reasoning_gym_reward: row {row}'s source columns: {error}") from None
-        if prompts is not None and entry["question"] not in _prompt_text(prompts[row]):
+        if prompts is not None and entry["question"] not in prompt_text(prompts[row]):
             raise ValueError(
                 f"reasoning_gym_reward: row {row}: its source columns regenerate a problem its prompt does not ask "
                 f"({entry['question'][:80]!r}): the prompts and the source columns are misaligned (shuffled, "
